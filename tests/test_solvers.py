@@ -377,3 +377,51 @@ def test_main_writes_and_reports_bad_input(tmp_path, capsys, toy_problem):
     assert "nosuch" in capsys.readouterr().err
     assert main(["--budget", "0", "--quiet"]) == 2
     assert "budget" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------- verified convergence
+
+class Offset:
+    """Verification of the quadratic that reads 0.1 higher than the search objective (a gridded bound
+    under-estimates the verified one the same way), counting its calls."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def __call__(self, theta):
+        from casmu.design.solvers import Verification
+
+        self.calls += 1
+        f, g = quadratic(theta[None, :])
+        ok = bool(g[0, 0] <= 0)
+        return Verification(float(f[0]) + 0.1 if ok else None, None, ok)
+
+
+def test_convergence_profiles_use_verified_values_of_the_incumbents():
+    from casmu.design.solver_report import convergence_profiles
+    from casmu.design.solvers import MAX_TRACE_VERIFICATIONS
+
+    ver = Offset()
+    task = DesignTask(quadratic, bounds=[(-1, 1)] * 3, verify=ver)
+    run = run_solver("ldw-pso", task, budget=900, seed=3)
+    tr = run.trace
+    idx, vals = tr["verified_at"], tr["verified"]
+    # checkpoints: 1, 2, 5, 10, ... evaluations, 0.1, 0.2, ... s and the last point, each verified once
+    assert idx[-1] == len(tr["value"]) - 1 and idx == sorted(set(idx))
+    assert 1 <= run.extra["trace_verifications"] <= MAX_TRACE_VERIFICATIONS
+    assert ver.calls == run.extra["trace_verifications"] + 1          # + the final point (reused at the end)
+    for i, v in zip(idx, vals):
+        if math.isfinite(v):                                          # verified = search + 0.1 at the same point
+            assert v >= tr["value"][i] + 0.1 - 1e-12
+    assert vals[-1] == pytest.approx(run.verified_rp)
+    # the profile's last median is the verified value, not the search value 0.1 below it
+    conv = convergence_profiles([run.to_dict()], ["ldw-pso"])
+    assert conv["evaluations"]["ldw-pso"]["median"][-1] == pytest.approx(run.verified_rp)
+    assert run.search_value == pytest.approx(run.verified_rp - 0.1, abs=1e-9)
+
+
+def test_nlp_traces_are_verified_in_the_search(toy_task):
+    run = run_solver("ipopt-ms", toy_task, budget=6, seed=0)
+    tr = run.trace
+    assert set(tr["source"]) == {"verified"} and run.extra["trace_verifications"] == 0
+    assert tr["verified_at"] == list(range(len(tr["value"]))) and tr["verified"] == tr["value"]

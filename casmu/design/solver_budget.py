@@ -193,6 +193,7 @@ class EvaluationTracker:
         self._trace_t: list[float] = []
         self._trace_v: list[float] = []
         self._trace_src: list[str] = []
+        self._trace_x: list = []
         #: why the run stopped: "evaluations" or "time" (the budget), None (not stopped by it);
         #: set by :meth:`exhausted` and by solvers that stop because the next step would not fit.
         self.stop_reason: str | None = None
@@ -270,6 +271,7 @@ class EvaluationTracker:
         self._trace_t.append(self.elapsed)
         self._trace_v.append(float(value))
         self._trace_src.append(source)
+        self._trace_x.append(self.best_x if self.best_feasible and self.best_x is not None else None)
 
     def record(self, n: int = 1, *, value: float | None = None, x: Any = None, nlp_evaluations: int = 0,
                seconds: float | None = None, incumbent: bool = False) -> None:
@@ -316,3 +318,8 @@ class EvaluationTracker:
         """
         return {"evaluations": list(self._trace_n), "seconds": list(self._trace_t),
                 "value": list(self._trace_v), "source": list(self._trace_src)}
+
+    @property
+    def incumbents(self) -> list:
+        """The best feasible point at every trace point (None while there is none), aligned with :attr:`trace`."""
+        return [None if x is None else np.array(x, float) for x in self._trace_x]

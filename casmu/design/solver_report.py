@@ -79,6 +79,15 @@ def summary_table(runs: Sequence[dict], solvers: Sequence[str]) -> list[dict]:
     return rows
 
 
+def _verified_points(trace, axis):
+    """(positions, values) of a trace's verified points along ``axis`` (all points if none is marked)."""
+    if "verified_at" not in trace:
+        return trace[axis], trace["value"]
+    pos = trace[axis]
+    vals = [math.inf if v is None else float(v) for v in trace["verified"]]
+    return [pos[i] for i in trace["verified_at"]], vals
+
+
 def _step(trace_x, trace_v, grid):
     """Best-so-far value of a trace at each grid point (inf before the first record)."""
     x = np.asarray(trace_x, float)
@@ -94,12 +103,14 @@ def _step(trace_x, trace_v, grid):
 
 
 def convergence_profiles(runs: Sequence[dict], solvers: Sequence[str], n_points: int = 60) -> dict:
-    """Median and quartiles of the best-so-far value against evaluations and against time.
+    """Median and quartiles of the best-so-far verified value against evaluations and against time.
 
-    The trace value of a run is its best-so-far value (the search objective
-    for a sampling solver; for an NLP solver, the value of the best point it
-    has verified, which may sit a little above the search value it started
-    from). Failed runs are left out.
+    A run's curve is the best verified mu_RP of its incumbents so far: the
+    trace's ``verified`` values (:func:`casmu.design.solvers.verified_trace`:
+    the sampling solvers' incumbents verified at checkpoints, an NLP
+    solver's in-search verifications), a step function between the checked
+    points. Runs recorded without ``verified`` values fall back to the
+    trace's ``value`` (the search objective). Failed runs are left out.
 
     Returns
     -------
@@ -121,7 +132,7 @@ def convergence_profiles(runs: Sequence[dict], solvers: Sequence[str], n_points:
             grid = np.unique(np.round(grid))
         d = {"grid": grid.tolist()}
         for s in solvers:
-            curves = [_step(r["trace"][axis], r["trace"]["value"], grid)
+            curves = [_step(*_verified_points(r["trace"], axis), grid)
                       for r in runs if r["solver"] == s and r.get("ok") and r["trace"].get(axis)]
             if not curves:
                 continue
@@ -244,7 +255,7 @@ def _convergence_md(conv, solvers):
                 m, a, b = d[s]["median"][j], d[s]["q25"][j], d[s]["q75"][j]
                 cells.append(f"{_fmt(m)} [{_fmt(a)}, {_fmt(b)}]")
             rows.append([s] + cells)
-        parts.append(f"Best-so-far objective against {axis} (median [25 %, 75 %] over the seeds):\n\n"
+        parts.append(f"Best verified mu_RP so far against {axis} (median [25 %, 75 %] over the seeds):\n\n"
                      + _md_table(header, rows))
     return "\n\n".join(parts)
 
@@ -351,14 +362,14 @@ def _plot_convergence(path, conv, solvers):
         ax.xaxis.set_major_formatter(ScalarFormatter())
         ax.axhline(1.0, color="0.5", ls="--", lw=1)
         ax.set_xlabel(xlabel)
-        ax.set_ylabel("best-so-far peak mu_RP")
+        ax.set_ylabel("best verified peak mu_RP so far")
         ax.grid(True, which="both", alpha=0.3)
     lo = min(lows) if lows else 0.5
     for ax in axes:          # the interesting range, near the optimum (larger values are cut off)
         ax.set_ylim(0.98 * lo, max(1.6, 1.15 * lo))
     axes[0].legend(fontsize=8)
-    fig.suptitle("convergence: median and quartiles over the seeds "
-                 "(sampling: search objective; NLP: verified in-search value)", fontsize=10)
+    fig.suptitle("convergence of the verified mu_RP: median and quartiles over the seeds "
+                 "(sampling: incumbents verified at checkpoints; NLP: in-search verifications)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -67,7 +67,7 @@ import numpy as np
 
 from .solver_budget import Budget, BudgetExhausted, EvaluationTracker
 
-__all__ = ["Budget", "BudgetExhausted", "DesignTask", "Verification", "EvaluationTracker",
+__all__ = ["Budget", "BudgetExhausted", "DesignTask", "Verification", "EvaluationTracker", "verified_trace",
            "Solver", "SolverOutcome", "SolverRun", "run_solver", "make_solver",
            "available_solvers", "register_solver", "DEFAULT_SOLVERS"]
 
@@ -408,6 +408,106 @@ def make_solver(spec: Any) -> Solver:
     return _REGISTRY[spec]()
 
 
+#: Most incumbents :func:`verified_trace` verifies in one run (the checkpoints thin out beyond).
+MAX_TRACE_VERIFICATIONS = 24
+
+
+def _nice_grid(hi, lo):
+    """1, 2, 5 times powers of ten in ``[lo, hi]``."""
+    if not hi > 0:
+        return []
+    out = []
+    for e in range(int(math.floor(math.log10(lo))), int(math.ceil(math.log10(hi))) + 1):
+        out += [m * 10.0 ** e for m in (1, 2, 5) if lo <= m * 10.0 ** e <= hi]
+    return out
+
+
+def verified_trace(task: DesignTask, trace: dict, incumbents: list, x_final: Any = None,
+                   ver_final: Verification | None = None) -> tuple:
+    """Verified value of the incumbent at the checkpoints of a search trace.
+
+    The search objective of the sampling solvers is a gridded bound, cheaper
+    and a little lower than the verified one, so its best-so-far curve
+    cannot be compared with the in-search verified values of the NLP
+    solvers. This verifies (``task.verify``, not counted in any budget) the
+    incumbent of the search at checkpoints: the last trace point at or
+    before 1, 2, 5, 10, 20, ... evaluations and 0.1, 0.2, 0.5, 1, ...
+    seconds, and the last search point; each distinct point is verified once
+    (the final point's verification is reused), at most
+    :data:`MAX_TRACE_VERIFICATIONS` of them (the earliest checkpoints are
+    dropped first). Trace points recorded by an NLP solver (source
+    ``"verified"``) keep their value.
+
+    Parameters
+    ----------
+    task : DesignTask
+    trace : dict
+        :attr:`EvaluationTracker.trace`.
+    incumbents : list
+        :attr:`EvaluationTracker.incumbents`.
+    x_final : array_like, optional
+        The run's final point, and ``ver_final`` its verification.
+    ver_final : Verification, optional
+
+    Returns
+    -------
+    verified_at : list of int
+        Trace indices with a verified value (the checked and the
+        NLP-verified points), in order.
+    verified : list of float
+        Their values (``inf``: not robustly stable, or no feasible point yet).
+    n_checked : int
+        Verifications made.
+    """
+    src, val = trace.get("source", []), trace.get("value", [])
+    n = len(val)
+    out: list = [float(v) if s == "verified" else None for s, v in zip(src, val)]
+    search = [i for i in range(n) if src[i] == "search"]
+    if not search:
+        return _compact(out) + (0,)
+    picks = set()
+    for axis, lo in (("evaluations", 1.0), ("seconds", 0.1)):
+        xs = np.asarray([trace[axis][i] for i in search], float)
+        for g in _nice_grid(float(xs.max()), lo):
+            j = int(np.searchsorted(xs, g, side="right")) - 1
+            if j >= 0:
+                picks.add(search[j])
+    picks.add(search[-1])
+    picks = sorted(picks)
+    cache: dict = {}
+    if x_final is not None and ver_final is not None:
+        cache[np.asarray(x_final, float).tobytes()] = ver_final
+    keys = []
+    for i in picks:
+        xi = incumbents[i] if i < len(incumbents) else None
+        keys.append(None if xi is None else np.clip(np.asarray(xi, float), task.bounds[:, 0],
+                                                     task.bounds[:, 1]))
+    distinct = []
+    for k in keys:
+        if k is not None and k.tobytes() not in cache and k.tobytes() not in {d.tobytes() for d in distinct}:
+            distinct.append(k)
+    drop = {d.tobytes() for d in distinct[:max(len(distinct) - MAX_TRACE_VERIFICATIONS, 0)]}
+    n_checked = 0
+    for i, k in zip(picks, keys):
+        if k is None:
+            out[i] = math.inf
+            continue
+        b = k.tobytes()
+        if b in drop:
+            continue
+        if b not in cache:
+            cache[b] = task.verify(k)
+            n_checked += 1
+        v = cache[b]
+        out[i] = float(v.rp) if v.feasible else math.inf
+    return _compact(out) + (n_checked,)
+
+
+def _compact(values):
+    idx = [i for i, v in enumerate(values) if v is not None]
+    return idx, [values[i] for i in idx]
+
+
 def run_solver(solver: Any, task: DesignTask, *, budget: Any, seed: int) -> SolverRun:
     """Run one solver on one seed within a budget, and verify its final point.
 
@@ -455,10 +555,14 @@ def run_solver(solver: Any, task: DesignTask, *, budget: Any, seed: int) -> Solv
         raise RuntimeError(f"solver {sol.name!r} evaluated no point (budget {budget})")
     x = np.clip(np.asarray(x, float).ravel(), task.bounds[:, 0], task.bounds[:, 1])
     ver = task.verify(x)
+    trace = tracker.trace
+    t0 = time.perf_counter()
+    trace["verified_at"], trace["verified"], n_checked = verified_trace(task, trace, tracker.incumbents, x, ver)
+    extra = dict(out.extra, trace_verifications=n_checked, trace_verify_seconds=time.perf_counter() - t0)
     return SolverRun(solver=sol.name, seed=int(seed), ok=True, theta=[float(v) for v in x],
                      verified_rp=ver.rp, verified_rs=ver.rs, stable=bool(ver.stable),
                      feasible=ver.feasible, search_value=float(tracker.best_value),
                      evaluations=int(tracker.nfev), nlp_evaluations=int(tracker.nlp_evaluations),
                      seconds=float(seconds), verify_seconds=float(ver.seconds), stop=stop,
-                     status=out.status, message=out.message, trace=tracker.trace, extra=out.extra,
+                     status=out.status, message=out.message, trace=trace, extra=extra,
                      budget=budget.spec())
