@@ -154,7 +154,7 @@ def _cmd_design(args):
     from .problems import load_problem
 
     prob = load_problem(args.problem, W_delta=True if args.w_delta else None)
-    plot_dir = _out_dir(args.plot_dir) if args.plot_dir else None
+    plot_dir = _out_dir(args.plot_dir, "--plot-dir") if args.plot_dir else None
     pso_options = {}
     if args.particles is not None:
         pso_options["n_particles"] = args.particles
@@ -217,7 +217,7 @@ def _cmd_simulate(args):
         overrides["guidance"] = args.guidance
     if overrides:
         config = config.replace(**overrides)
-    plot_dir = _out_dir(args.plot_dir) if args.plot_dir else None
+    plot_dir = _out_dir(args.plot_dir, "--plot-dir") if args.plot_dir else None
     delta = None
     label = name
     if args.worst_case:
@@ -337,7 +337,7 @@ def _cmd_bench_solvers(args):
     return 0
 
 
-def _out_dir(path):
+def _out_dir(path, option="--out"):
     from pathlib import Path
 
     p = Path(path)
@@ -347,7 +347,7 @@ def _out_dir(path):
         probe.write_text("")
         probe.unlink()
     except OSError as exc:
-        raise UsageError(f"cannot write to directory {path}: {exc.strerror or exc}") from None
+        raise UsageError(f"{option} {path}: cannot write to this directory ({exc.strerror or exc})") from None
     return p
 
 
@@ -459,7 +459,8 @@ def main(argv=None):
         args = parser.parse_args(argv)
         return args.func(args)
     except UsageError as exc:
-        print(str(exc), file=sys.stderr)
+        msg = str(exc)
+        print(msg if msg.startswith("casmu") else f"casmu: error: {msg}", file=sys.stderr)
         return 2
     except (ValueError, TypeError) as exc:
         print(f"casmu: error: {exc}", file=sys.stderr)

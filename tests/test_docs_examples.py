@@ -19,6 +19,8 @@ PUBLIC_MODULES = [
     "casmu.ship", "casmu.ship.simulate", "casmu.ship.montecarlo", "casmu.ship.config",
     "casmu.design.hinf", "casmu.design.hinfsyn", "casmu.design.dk", "casmu.design.dfit", "casmu.design.reduction",
     "casmu.design.compare", "casmu.mimo", "casmu.reproduce",
+    "casmu.design.solvers", "casmu.design.solver_budget", "casmu.design.solver_sampling",
+    "casmu.design.solver_nlp", "casmu.design.solver_report", "casmu.design.benchmark",
 ]
 
 

@@ -425,3 +425,16 @@ def test_nlp_traces_are_verified_in_the_search(toy_task):
     tr = run.trace
     assert set(tr["source"]) == {"verified"} and run.extra["trace_verifications"] == 0
     assert tr["verified_at"] == list(range(len(tr["value"]))) and tr["verified"] == tr["value"]
+
+
+def test_bench_on_a_local_dask_cluster():
+    """The benchmark's executor path on Dask gives the runs of the serial path (same seeds, same results)."""
+    distributed = pytest.importorskip("distributed")
+    serial = bench_solvers(quad_task(), solvers=["ldw-pso", "de"], seeds=2, budget=120, progress=False)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        res = bench_solvers(quad_task(), solvers=["ldw-pso", "de"], seeds=2, budget=120,
+                            executor=client.get_executor(), progress=False)
+    assert not res.failed
+    assert [r["theta"] for r in res.runs] == [r["theta"] for r in serial.runs]
+    assert [r["verified_rp"] for r in res.runs] == [r["verified_rp"] for r in serial.runs]

@@ -160,6 +160,9 @@ class BenchmarkResult:
     files : list of str
         Files written.
     command : str
+        The command line that made the result.
+    problem : str
+        The problem's name.
     """
 
     solvers: list
@@ -473,6 +476,16 @@ def load_result(out_dir: str | os.PathLike) -> BenchmarkResult:
     null, come back as ``inf``) and recomputes the table and the profiles
     from the runs; :func:`write_report` then re-renders the files (e.g. the
     figures after a change of the plotting code) without re-running anything.
+
+    Parameters
+    ----------
+    out_dir : path
+        The ``out_dir`` of :func:`bench_solvers`.
+
+    Raises
+    ------
+    ValueError
+        If the folder holds no result.
     """
     out = Path(out_dir)
     try:
@@ -495,7 +508,14 @@ def load_result(out_dir: str | os.PathLike) -> BenchmarkResult:
 
 
 def write_report(res: BenchmarkResult, out_dir: str | os.PathLike) -> list:
-    """Write the CSV, Markdown, PNG and JSON files of a result into ``out_dir``; returns the paths."""
+    """Write the CSV, Markdown, PNG and JSON files of a result into ``out_dir``; returns the paths.
+
+    Parameters
+    ----------
+    res : BenchmarkResult
+    out_dir : path
+        Created if missing.
+    """
     res.files = _write_outputs(res, _check_out_dir(out_dir))
     return res.files
 

@@ -207,6 +207,13 @@ def verifications_of(theta0, rounds):
     to every accepted point); a round that failed to build or solve verifies
     nothing.
 
+    Parameters
+    ----------
+    theta0 : array_like
+        The start of ``refine``.
+    rounds : list
+        Its ``rounds`` (one record per NLP round).
+
     Returns
     -------
     list of bool

@@ -21,7 +21,13 @@ __all__ = ["summary_table", "convergence_profiles", "performance_profile", "run_
 # ----------------------------------------------------------------------------
 
 def run_value(r):
-    """Verified mu_RP of a run if it is feasible (stable, mu_RS < 1), else inf."""
+    """Verified mu_RP of a run if it is feasible (stable, mu_RS < 1), else inf.
+
+    Parameters
+    ----------
+    r : dict
+        A run record (:meth:`casmu.design.solvers.SolverRun.to_dict`).
+    """
     if not r.get("ok") or not r.get("feasible") or r.get("verified_rp") is None:
         return math.inf
     return float(r["verified_rp"])
@@ -112,6 +118,15 @@ def convergence_profiles(runs: Sequence[dict], solvers: Sequence[str], n_points:
     points. Runs recorded without ``verified`` values fall back to the
     trace's ``value`` (the search objective). Failed runs are left out.
 
+    Parameters
+    ----------
+    runs : sequence of dict
+        Run records (:func:`casmu.design.benchmark.run_task`).
+    solvers : sequence of str
+        The solvers to profile, in this order.
+    n_points : int
+        Log-spaced grid points along each axis (the table checkpoints are added).
+
     Returns
     -------
     dict
@@ -152,6 +167,16 @@ def performance_profile(runs: Sequence[dict], solvers: Sequence[str], seeds: Seq
     point or a failed one); ``rho_s(tau)`` is the fraction of seeds with
     ``r <= tau``. A seed on which no solver found a feasible point counts as
     ``r = inf`` for all.
+
+    Parameters
+    ----------
+    runs : sequence of dict
+        Run records (:func:`casmu.design.benchmark.run_task`).
+    solvers : sequence of str
+    seeds : sequence of int
+        The seeds (the problems of the profile).
+    n_points : int
+        Log-spaced values of ``tau``.
 
     Returns
     -------

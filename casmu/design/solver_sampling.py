@@ -74,6 +74,8 @@ class PSOSolver(Solver):
         Fraction of each range.
     iterations : int
         Iterations when the budget has no evaluation limit.
+    penalty : float
+        Static penalty added to an infeasible point's value (default :data:`PENALTY`).
     """
 
     kind = "sampling"
@@ -118,6 +120,10 @@ class DESolver(Solver):
         Population size per dimension (scipy's ``popsize``; ``NP = popsize n_dim``).
     mutation, recombination, strategy, init
         As in scipy.
+    maxiter : int
+        Generations when the budget has no evaluation limit (scipy's ``maxiter``).
+    penalty : float
+        Static penalty added to an infeasible point's value (default :data:`PENALTY`).
     """
 
     name = "de"

@@ -374,7 +374,15 @@ DEFAULT_SOLVERS = ("ldw-pso", "pso-const", "pso-cf", "de", "random", "ipopt-ms",
 
 
 def register_solver(name: str, factory: Callable[[], Solver]) -> None:
-    """Make ``factory()`` available as ``name`` (overwrites)."""
+    """Make ``factory()`` available as ``name`` (overwrites).
+
+    Parameters
+    ----------
+    name : str
+        The name :func:`make_solver` and ``casmu bench-solvers --solvers`` accept.
+    factory : callable
+        Zero-argument callable returning a fresh :class:`Solver`.
+    """
     _REGISTRY[str(name)] = factory
 
 
@@ -390,6 +398,11 @@ def available_solvers() -> list[str]:
 
 def make_solver(spec: Any) -> Solver:
     """A solver from its name (see :func:`available_solvers`) or a :class:`Solver` instance.
+
+    Parameters
+    ----------
+    spec : str or Solver
+        A registered name, or a solver (returned as it is).
 
     Raises
     ------
