@@ -1,4 +1,4 @@
-"""Compare the design solvers on the container ship (issue 7): verified mu_RP over seeds.
+"""Compare the design solvers on the container ship: verified mu_RP over seeds.
 
 A thin wrapper of :func:`casmu.design.benchmark.main` (same options as
 ``python -m casmu.design.benchmark`` and ``casmu bench-solvers``)::

@@ -15,6 +15,7 @@ import json
 import math
 import time
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -438,3 +439,41 @@ def test_bench_on_a_local_dask_cluster():
     assert not res.failed
     assert [r["theta"] for r in res.runs] == [r["theta"] for r in serial.runs]
     assert [r["verified_rp"] for r in res.runs] == [r["verified_rp"] for r in serial.runs]
+
+
+# ----------------------------------------------------------------------------- the committed docs page
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+
+
+def _block(text, name):
+    begin, end = f"<!-- bench-solvers:begin {name} -->", f"<!-- bench-solvers:end {name} -->"
+    return text[text.index(begin):text.index(end) + len(end)]
+
+
+@pytest.mark.parametrize("name, folder", [("results", "full"), ("quick", "quick")])
+def test_solver_docs_page_is_the_committed_run(name, folder):
+    """docs/solvers.md shows exactly what its committed run (docs/solvers/<folder>) renders to."""
+    from casmu.design.benchmark import docs_block
+
+    page = (DOCS / "solvers.md").read_text()
+    res = load_result(DOCS / "solvers" / folder)
+    assert _block(page, name) == docs_block(res, name, f"solvers/{folder}")
+    assert len(res.seeds) == (40 if folder == "full" else 5) and not res.failed
+    for stem in ("table", "convergence", "profile"):
+        assert (DOCS / "solvers" / folder / f"{stem}.png").stat().st_size > 0
+
+
+def test_every_figure_quoted_in_the_solver_docs_comes_from_the_runs():
+    """The prose of docs/solvers.md quotes only values (4-digit mu values, shares, wall times in
+    minutes) that appear in the generated result blocks of the same page."""
+    import re
+
+    page = (DOCS / "solvers.md").read_text()
+    blocks = _block(page, "results") + _block(page, "quick")
+    prose = page.replace(_block(page, "results"), "").replace(_block(page, "quick"), "")
+    prose = re.sub(r"```.*?```", "", prose, flags=re.S)            # commands, not results
+    quoted = re.findall(r"(?<![\w.])\d\.\d{4}(?!\d)", prose) + re.findall(r"\b\d{1,3} %", prose)
+    assert quoted, "the interpretation quotes no result"
+    missing = sorted({q for q in quoted if q not in blocks})
+    assert not missing, f"quoted in docs/solvers.md but not in its result blocks: {missing}"

@@ -3,8 +3,8 @@ r"""Minimax refinement of a fixed-structure controller by a smooth NLP (CasADi/I
 Problem
 -------
 With the controller parameters ``theta``, per-frequency scalings and an
-epigraph variable ``t = beta^2``, the NLP is (maths in
-``/work/shared/design/mu-nlp-notes.md`` and ``docs/conventions.md``)::
+epigraph variable ``t = beta^2``, the NLP is (maths in ``docs/theory.md``,
+"The minimax NLP", and ``docs/conventions.md``)::
 
     minimise  t
     over      theta, t, and at every kept frequency w_k: log d_k, g~_k, L_k, e_k
