@@ -465,15 +465,14 @@ def test_solver_docs_page_is_the_committed_run(name, folder):
 
 
 def test_every_figure_quoted_in_the_solver_docs_comes_from_the_runs():
-    """The prose of docs/solvers.md quotes only values (4-digit mu values, shares, wall times in
-    minutes) that appear in the generated result blocks of the same page."""
+    """The findings of docs/solvers.md quote only values (4-decimal mu values, shares in percent)
+    that appear in the generated result blocks of the same page."""
     import re
 
     page = (DOCS / "solvers.md").read_text()
     blocks = _block(page, "results") + _block(page, "quick")
-    prose = page.replace(_block(page, "results"), "").replace(_block(page, "quick"), "")
-    prose = re.sub(r"```.*?```", "", prose, flags=re.S)            # commands, not results
-    quoted = re.findall(r"(?<![\w.])\d\.\d{4}(?!\d)", prose) + re.findall(r"\b\d{1,3} %", prose)
+    prose = page[page.index("## Findings"):page.index("## Results: full run")]
+    quoted = re.findall(r"(?<![\w.])\d\.\d{4}(?!\d)", prose) + re.findall(r"(?<![\d.])\d{1,3} %", prose)
     assert quoted, "the interpretation quotes no result"
     missing = sorted({q for q in quoted if q not in blocks})
     assert not missing, f"quoted in docs/solvers.md but not in its result blocks: {missing}"

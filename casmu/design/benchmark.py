@@ -445,9 +445,10 @@ def _write_outputs(res, out):
                                          else r.get(c)) for c in cols] for r in res.runs])
     with open(path("runs.json"), "w") as fh:
         json.dump(_finite(res.runs), fh, indent=1, allow_nan=False)
-    tcols = ["solver", "runs", "failed", "rs_share", "rp_share", "best", "median", "worst", "evaluations",
-             "nlp_evaluations", "seconds", "verify_seconds", "wall_sum"]
-    _write_csv(path("table.csv"), tcols, [[r[c] for c in tcols] for r in res.table])
+    tcols = ["solver", "runs", "failed", "rs_share", "rp_share", "best", "median", "worst", "search_median",
+             "evaluations", "nlp_evaluations", "seconds", "verify_seconds", "wall_sum", "theta_median"]
+    _write_csv(path("table.csv"), tcols, [[(";".join(f"{v:.10g}" for v in r[c]) if c == "theta_median" else r[c])
+                                           for c in tcols] for r in res.table])
     path("table.md").write_text(_header_md(res) + "\n\n" + _table_md(res.table) + "\n")
     _plot_table(path("table.png"), res.runs, names)
     crow = []

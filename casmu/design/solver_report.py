@@ -57,8 +57,11 @@ def summary_table(runs: Sequence[dict], solvers: Sequence[str]) -> list[dict]:
     -------
     list of dict
         Keys ``solver, runs, failed, rs_share, rp_share, best, median, worst,
-        evaluations, nlp_evaluations, seconds, verify_seconds, wall_sum``
-        (``inf``: a run without a robustly stable verified point).
+        search_median, theta_median, evaluations, nlp_evaluations, seconds,
+        verify_seconds, wall_sum`` (``inf``: a run without a robustly stable
+        verified point; ``search_median``: the median best value of the
+        search objective, the in-search verified value for the NLP solvers;
+        ``theta_median``: the componentwise median of the final points).
     """
     rows = []
     for s in solvers:
@@ -78,6 +81,10 @@ def summary_table(runs: Sequence[dict], solvers: Sequence[str]) -> list[dict]:
             "best": min(vals) if vals else math.nan,
             "median": _median(vals) if vals else math.nan,
             "worst": max(vals) if vals else math.nan,
+            "search_median": _median([float(r["search_value"]) if r.get("search_value") is not None else math.inf
+                                      for r in ok]) if ok else math.nan,
+            "theta_median": [float(v) for v in np.median([r["theta"] for r in ok], axis=0)]
+            if ok and all(r.get("theta") for r in ok) else [],
             "evaluations": med("evaluations"), "nlp_evaluations": med("nlp_evaluations"),
             "seconds": med("seconds"), "verify_seconds": med("verify_seconds"),
             "wall_sum": float(sum(float(r.get("wall", 0.0)) for r in rs)),
@@ -235,11 +242,13 @@ def _md_table(header, rows):
 
 def _table_md(table):
     header = ["solver", "runs", "failed", "RS met", "RP < 1", "best mu_RP", "median mu_RP", "worst mu_RP",
-              "evaluations (median)", "NLP evaluations (median)", "search time [s] (median)",
-              "verify time [s] (median)"]
+              "search value (median)", "evaluations (median)", "NLP evaluations (median)",
+              "search time [s] (median)", "verify time [s] (median)", "final point (median)"]
     rows = [[r["solver"], r["runs"], r["failed"], _pct(r["rs_share"]), _pct(r["rp_share"]), _fmt(r["best"]),
-             _fmt(r["median"]), _fmt(r["worst"]), _fmt(r["evaluations"], 0), _fmt(r["nlp_evaluations"], 0),
-             _fmt(r["seconds"], 1), _fmt(r["verify_seconds"], 1)] for r in table]
+             _fmt(r["median"]), _fmt(r["worst"]), _fmt(r.get("search_median", math.nan)),
+             _fmt(r["evaluations"], 0), _fmt(r["nlp_evaluations"], 0),
+             _fmt(r["seconds"], 1), _fmt(r["verify_seconds"], 1),
+             ", ".join(f"{v:.4g}" for v in r.get("theta_median", []))] for r in table]
     return _md_table(header, rows)
 
 
