@@ -12,6 +12,8 @@ import sys
 
 import numpy as np
 
+from ._json import finite as _finite
+
 __all__ = ["main"]
 
 
@@ -62,19 +64,6 @@ def _json_default(o):
 
 def _print_json(obj):
     print(json.dumps(_finite(obj), indent=2, default=_json_default, allow_nan=False))
-
-
-def _finite(obj):
-    """Replace non-finite floats by None: the output is strict JSON."""
-    if isinstance(obj, float) or isinstance(obj, np.floating):
-        return float(obj) if np.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _finite(obj.tolist())
-    return obj
 
 
 # --------------------------------------------------------------------------- analyze

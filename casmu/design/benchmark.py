@@ -58,7 +58,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .solver_report import (_convergence_md, _finite, _fmt, _header_md, _machine, _parallelism,
+from .._json import finite as _finite
+from .solver_report import (_convergence_md, _fmt, _header_md, _machine, _parallelism,
                             _plot_convergence, _plot_profile, _plot_table, _profile_md, _table_md, _write_csv,
                             convergence_profiles, docs_block, performance_profile, summary_table, write_docs)
 from .solvers import DEFAULT_SOLVERS, Budget, DesignTask, SolverRun, make_solver, run_solver

@@ -319,22 +319,6 @@ def _write_csv(path, header, rows):
             w.writerow(["" if v is None else (repr(float(v)) if isinstance(v, float) else v) for v in row])
 
 
-def _finite(obj):
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _finite(obj.tolist())
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
-
-
 def _colors(solvers):
     import matplotlib
 
@@ -342,13 +326,16 @@ def _colors(solvers):
     return {s: cmap(i % 10) for i, s in enumerate(solvers)}
 
 
+def _figure(figsize, ncols=1):
+    """A figure and its axes, not registered with pyplot (no backend switch, nothing to close)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(1, ncols)
+
+
 def _plot_table(path, runs, solvers):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    fig, ax = _figure((8, 4.5))
     col = _colors(solvers)
     vals_all = [run_value(r) for r in runs]
     finite = [v for v in vals_all if math.isfinite(v)]
@@ -368,17 +355,12 @@ def _plot_table(path, runs, solvers):
     ax.set_title("verified mu_RP of every run (bar: median; x: no robustly stable point)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def _plot_convergence(path, conv, solvers):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.ticker import ScalarFormatter
 
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    fig, axes = _figure((12, 4.5), ncols=2)
     col = _colors(solvers)
     lows = []
     for ax, axis, xlabel in ((axes[0], "evaluations", "evaluations (mu-evaluated points; NLP: verifications)"),
@@ -409,17 +391,12 @@ def _plot_convergence(path, conv, solvers):
                  "(sampling: incumbents verified at checkpoints; NLP: in-search verifications)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def _plot_profile(path, prof, solvers):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.ticker import ScalarFormatter
 
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    fig, axes = _figure((12, 4.5), ncols=2)
     col = _colors(solvers)
     tau = np.asarray(prof["tau"], float)
     tmax = float(tau[-1]) if tau.size else 1.05
@@ -440,7 +417,6 @@ def _plot_profile(path, prof, solvers):
     fig.suptitle("performance profile (Dolan & More 2002) of the verified mu_RP", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 # ----------------------------------------------------------------------------

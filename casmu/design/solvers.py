@@ -425,7 +425,7 @@ def make_solver(spec: Any) -> Solver:
 MAX_TRACE_VERIFICATIONS = 24
 
 
-def _nice_grid(hi, lo):
+def _nice_grid(lo, hi):
     """1, 2, 5 times powers of ten in ``[lo, hi]``."""
     if not hi > 0:
         return []
@@ -481,37 +481,33 @@ def verified_trace(task: DesignTask, trace: dict, incumbents: list, x_final: Any
     picks = set()
     for axis, lo in (("evaluations", 1.0), ("seconds", 0.1)):
         xs = np.asarray([trace[axis][i] for i in search], float)
-        for g in _nice_grid(float(xs.max()), lo):
+        for g in _nice_grid(lo, float(xs.max())):
             j = int(np.searchsorted(xs, g, side="right")) - 1
             if j >= 0:
                 picks.add(search[j])
     picks.add(search[-1])
-    picks = sorted(picks)
+    box_lo, box_hi = task.bounds[:, 0], task.bounds[:, 1]
+    points = {}                                  # trace index -> clipped incumbent (None: none yet)
+    for i in sorted(picks):
+        xi = incumbents[i] if i < len(incumbents) else None
+        points[i] = None if xi is None else np.clip(np.asarray(xi, float), box_lo, box_hi)
     cache: dict = {}
     if x_final is not None and ver_final is not None:
         cache[np.asarray(x_final, float).tobytes()] = ver_final
-    keys = []
-    for i in picks:
-        xi = incumbents[i] if i < len(incumbents) else None
-        keys.append(None if xi is None else np.clip(np.asarray(xi, float), task.bounds[:, 0],
-                                                     task.bounds[:, 1]))
-    distinct = []
-    for k in keys:
-        if k is not None and k.tobytes() not in cache and k.tobytes() not in {d.tobytes() for d in distinct}:
-            distinct.append(k)
-    drop = {d.tobytes() for d in distinct[:max(len(distinct) - MAX_TRACE_VERIFICATIONS, 0)]}
+    new = list(dict.fromkeys(p.tobytes() for p in points.values() if p is not None and p.tobytes() not in cache))
+    drop = set(new[:max(len(new) - MAX_TRACE_VERIFICATIONS, 0)])   # the earliest go first
     n_checked = 0
-    for i, k in zip(picks, keys):
-        if k is None:
+    for i, p in points.items():
+        if p is None:
             out[i] = math.inf
             continue
-        b = k.tobytes()
-        if b in drop:
+        key = p.tobytes()
+        if key in drop:
             continue
-        if b not in cache:
-            cache[b] = task.verify(k)
+        if key not in cache:
+            cache[key] = task.verify(p)
             n_checked += 1
-        v = cache[b]
+        v = cache[key]
         out[i] = float(v.rp) if v.feasible else math.inf
     return _compact(out) + (n_checked,)
 
