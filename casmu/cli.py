@@ -327,17 +327,9 @@ def _cmd_bench_solvers(args):
 
 
 def _out_dir(path, option="--out"):
-    from pathlib import Path
+    from ._files import writable_dir
 
-    p = Path(path)
-    try:
-        p.mkdir(parents=True, exist_ok=True)
-        probe = p / ".casmu-write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise UsageError(f"{option} {path}: cannot write to this directory ({exc.strerror or exc})") from None
-    return p
+    return writable_dir(path, option)
 
 
 def _positive_int(text):

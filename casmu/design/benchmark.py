@@ -58,6 +58,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from .._files import writable_dir
 from .._json import finite as _finite
 from .solver_report import (_convergence_md, _fmt, _header_md, _machine, _parallelism,
                             _plot_convergence, _plot_profile, _plot_table, _profile_md, _table_md, _write_csv,
@@ -211,19 +212,7 @@ class BenchmarkResult:
 # ----------------------------------------------------------------------------
 
 def _check_out_dir(out_dir):
-    if out_dir is None:
-        return None
-    path = Path(out_dir)
-    if path.exists() and not path.is_dir():
-        raise ValueError(f"out_dir {str(path)!r} exists and is not a directory")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = path / f".bench-solvers-probe-{os.getpid()}"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise ValueError(f"out_dir {str(path)!r} is not writable ({exc.strerror or exc})") from None
-    return path
+    return None if out_dir is None else writable_dir(out_dir, "out_dir")
 
 
 def _check_docs(docs):
