@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .controllers import as_controller
+from ._rng import as_generator
 from .mu import mussv
 
 __all__ = ["MuPeak", "RobustAnalysis", "robust_analysis", "hinf_norm"]
@@ -345,7 +346,7 @@ def robust_analysis(problem, controller, *, omega=None, W_delta=None, complex_rp
             P_cache[key] = gp.N(K.freqresp(ww), ww)
         return P_cache[key]
 
-    rng = np.random.default_rng(rng)
+    rng = as_generator(rng)
     rs_c = _Curve(lambda ww: Nfun(ww)[:, :nd, :nd], gp.blocks_rs, rng, lower)
     rp_c = _Curve(Nfun, gp.blocks_rp, rng, lower)
     curves = [rs_c, rp_c]

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _mu_lower, _mu_upper
+from ._rng import as_generator
 
 __all__ = ["mussv", "MuResult"]
 
@@ -256,15 +257,6 @@ def _parse_lower(lower):
     raise ValueError(f'lower must be True, False, "peak" or "full", got {lower!r}')
 
 
-def _parse_rng(rng):
-    if rng is None or isinstance(rng, (int, np.integer)):
-        return np.random.default_rng(0 if rng is None else int(rng))
-    if isinstance(rng, np.random.Generator):
-        return rng
-    raise TypeError(f"rng must be None, an int or a numpy.random.Generator, got "
-                    f"{type(rng).__name__}")
-
-
 def mussv(M, blocks, *, lower=True, warm_start=True, rng=None, tol=1e-4, maxiter=40,
           init=None, restarts=4):
     """Bounds on the structured singular value with certificates.
@@ -363,7 +355,7 @@ def mussv(M, blocks, *, lower=True, warm_start=True, rng=None, tol=1e-4, maxiter
     st = _Structure(b)
     Mb = _parse_M(M, st)
     K = Mb.shape[0]
-    gen = _parse_rng(rng)
+    gen = as_generator(rng, default=0)
     if not (np.isfinite(tol) and tol > 0):
         raise ValueError(f"tol must be positive, got {tol}")
     if int(maxiter) < 1:

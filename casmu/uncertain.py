@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._rng import as_generator
+
 __all__ = ["Affine", "UReal", "ureal", "UncertainSS", "uss", "utf"]
 
 
@@ -414,7 +416,7 @@ class UncertainSS:
 
     def random_deltas(self, n, rng=None):
         """``n`` uniform samples of the delta box, shape ``(n, n_params)``."""
-        rng = np.random.default_rng(rng)
+        rng = as_generator(rng)
         return rng.uniform(-1.0, 1.0, size=(int(n), len(self.params)))
 
     def random(self, n, rng=None):

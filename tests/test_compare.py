@@ -110,3 +110,15 @@ def test_compare_end_to_end(ship, tmp_path):
     assert t.row("dk")["rp_complex_upper"] < 1.0
     assert t.row("dk-reduced")["order"] < t.row("dk")["order"]
     assert t.seconds < 300
+
+
+def test_json_is_strict_with_numpy_and_non_finite_values():
+    """to_json turns numpy values into numbers and NaN/inf into null (RFC 8259 has no NaN)."""
+    rows = [{"name": "x", "rp_upper": np.float64(0.5), "order": np.int64(3), "rs_upper": float("nan"),
+             "np": np.inf, "stable": np.bool_(True)}]
+    designs = {"x": types.SimpleNamespace(to_dict=lambda: {"gains": np.array([1.0, np.nan])})}
+    data = json.loads(cmp.ComparisonTable(rows=rows, designs=designs, seconds=1.5).to_json(),
+                      parse_constant=lambda c: pytest.fail(f"non-standard JSON constant {c}"))
+    assert data["rows"][0] == {"name": "x", "rp_upper": 0.5, "order": 3, "rs_upper": None, "np": None,
+                               "stable": True}
+    assert data["designs"]["x"]["gains"] == [1.0, None] and data["seconds"] == 1.5

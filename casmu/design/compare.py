@@ -39,6 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .._json import finite
+
 __all__ = ["DEFAULT_DESIGNS", "ComparisonTable", "compare", "mu_curves", "plot_comparison"]
 
 DEFAULT_DESIGNS = ("paper-pid", "paper-hinf", "paper-dk", "paper-dk-reduced", "pso-pid", "pso+nlp-pid",
@@ -106,7 +108,8 @@ class ComparisonTable:
     def to_json(self):
         """The rows (and design summaries) as JSON text."""
         extra = {k: v.to_dict() for k, v in self.designs.items() if hasattr(v, "to_dict")}
-        return json.dumps({"rows": self.rows, "designs": _jsonable(extra), "seconds": self.seconds}, indent=2)
+        return json.dumps(finite({"rows": self.rows, "designs": extra, "seconds": self.seconds}),
+                          indent=2, allow_nan=False, default=str)
 
     def __str__(self):
         return self.to_markdown()
@@ -120,20 +123,6 @@ def _fmt(v):
     if isinstance(v, (float, np.floating)):
         return f"{v:.4g}"
     return str(v)
-
-
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (str, int, float, bool)) or x is None:
-        return x
-    return str(x)
 
 
 def _say(progress, msg):

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._rng import as_generator
 from ..statespace import SS
 
 __all__ = ["DFit", "DFitError", "fit_dscale", "fit_dscale_sb10yd", "minimum_phase_response", "section_ss"]
@@ -275,7 +276,7 @@ def fit_dscale(omega, magnitude, order, *, weights=None, restarts=4, rng=0, marg
     sw = np.sqrt(W / W.mean())
     t = np.log(m)
     w2 = w * w
-    gen = np.random.default_rng(rng)
+    gen = as_generator(rng)
     if nord == 0:
         k = float(np.exp(np.sum(W * t) / np.sum(W)))
         x = np.array([np.log(k)])

@@ -118,6 +118,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from scipy.optimize import Bounds, OptimizeResult
 
+from .._rng import as_generator
+
 __all__ = ["ldw_pso", "LDWPSOSolver", "PSOResult", "DEFAULT_N_PARTICLES",
            "DEFAULT_VELOCITY_CLAMP"]
 
@@ -236,19 +238,6 @@ def _parse_bounds(bounds: Any) -> tuple[np.ndarray, np.ndarray]:
         bad = np.flatnonzero(lb > ub)
         raise ValueError(f"bounds: low > high in dimension(s) {bad.tolist()}")
     return lb, ub
-
-
-def _parse_rng(rng: Any) -> np.random.Generator:
-    if isinstance(rng, bool):
-        raise TypeError("rng must be None, an int seed, a numpy SeedSequence or Generator, got bool")
-    if rng is None or isinstance(rng, (numbers.Integral, np.random.SeedSequence,
-                                       np.random.Generator)):
-        try:
-            return np.random.default_rng(rng)
-        except ValueError as exc:
-            raise ValueError(f"rng: {exc}") from None
-    raise TypeError("rng must be None, an int seed, a numpy SeedSequence or Generator, "
-                    f"got {type(rng).__name__}")
 
 
 def _as_violation(g: Any, n: int | None) -> np.ndarray | float:
@@ -448,7 +437,7 @@ class LDWPSOSolver:
                                  "None or inf disables the clamp)")
             self.v_max = np.where(np.isinf(frac), np.inf, frac * span)
 
-        self.rng = _parse_rng(rng)
+        self.rng = as_generator(rng)
         if not isinstance(vectorized, (bool, np.bool_)):
             raise TypeError(f"vectorized must be a bool, got {type(vectorized).__name__}")
         self.vectorized = bool(vectorized)

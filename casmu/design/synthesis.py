@@ -43,6 +43,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .._rng import as_generator
 from .nlp import MinimaxNLP, NLPOptions, _certificates, _merge, select_frequencies
 from .objective import RobustObjective
 
@@ -453,7 +454,7 @@ def _seed_int(rng):
         return 0
     if isinstance(rng, numbers.Integral) and not isinstance(rng, bool):
         return int(rng)
-    gen = np.random.default_rng(rng)
+    gen = as_generator(rng)
     return int(gen.integers(2**31 - 1))
 
 
@@ -505,7 +506,7 @@ def design(problem, structure, *, method="pso+nlp", rng=None, pso_options=None, 
         objective_options = dict(objective_options or {}, W_delta=W_delta)
     t_all = time.perf_counter()
     seed = _seed_int(rng) if not isinstance(rng, np.random.Generator) else None
-    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    gen = as_generator(rng)
     vseed = seed if seed is not None else int(gen.integers(2**31 - 1))
     timings = {}
     status, message = "ok", ""

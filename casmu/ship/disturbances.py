@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 
+from .._rng import as_generator as _as_generator
 from ._backend import BATCH, SCALAR
 
 __all__ = [
@@ -71,13 +72,7 @@ def as_generator(rng):
     >>> float(as_generator(1).standard_normal()) == float(as_generator(1).standard_normal())
     True
     """
-    if rng is None:
-        return np.random.default_rng(0)
-    if isinstance(rng, np.random.Generator):
-        return rng
-    if isinstance(rng, (int, np.integer, np.random.SeedSequence)) and not isinstance(rng, bool):
-        return np.random.default_rng(rng)
-    raise TypeError(f"rng must be None, an int, a SeedSequence or a numpy Generator, got {type(rng).__name__}")
+    return _as_generator(rng, default=0)
 
 
 def wind_coefficients(gamma, frontal_area, lateral_area, length, centroid_x, centroid_z,
