@@ -19,7 +19,6 @@ a static controller ``K = k``. Its mixed mu is available in closed form:
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
 
 from casmu.controllers import PID
 from casmu.design.fixed_order import FixedOrderStructure
@@ -27,72 +26,6 @@ from casmu.design.nlp import MinimaxNLP, NLPOptions, hurwitz_minors, select_freq
 from casmu.design.synthesis import refine
 from casmu.mu import mussv
 from casmu.problems import load_problem
-
-TOY = """
-name = "first-order"
-[parameters]
-b = { nominal = 1.0, percent = 50 }
-[plant]
-num = ["b"]
-den = [1, 1]
-[weights.Wp]
-num = [1]
-den = [1, 1]
-[weights.Wu]
-gain = 0.2
-[frequency]
-min = 1e-4
-max = 1e3
-points = 120
-[pid.bounds]
-K1 = [0, 10]
-K2 = [0, 1]
-K3 = [0, 1]
-tau = [0.01, 1]
-[pso]
-iterations = 6
-n_particles = 8
-"""
-
-
-class StaticGain:
-    """``K(s) = k`` (a one-parameter structure with the PIDStructure interface)."""
-
-    names = ("k",)
-    n_params = 1
-    label = "static-gain"
-    max_pole = 0.0
-
-    def __init__(self, lo=0.1, hi=10.0):
-        self.bounds = np.array([[lo, hi]])
-
-    def response(self, theta, s):
-        if isinstance(theta, np.ndarray) and theta.ndim == 2:
-            return theta[:, :1] + 0 * np.asarray(s)[None, :]
-        return theta[0] + 0 * s
-
-    def polynomials(self, theta):
-        return [theta[0]], [1.0]
-
-    def controller(self, theta):
-        return PID(float(np.ravel(theta)[0]), 0.0, 0.0, 1.0)
-
-    def fastest_pole(self, theta):
-        return np.zeros(np.atleast_2d(theta).shape[0])
-
-
-def toy_optimum():
-    f = lambda k: (np.sqrt(1 + 0.04 * k * k) + 0.5 * k) / (1 + k)   # noqa: E731
-    k = brentq(lambda k: f(k) - 0.2 * k, 1.0, 10.0)
-    return k, 0.2 * k
-
-
-@pytest.fixture(scope="module")
-def toy(tmp_path_factory):
-    path = tmp_path_factory.mktemp("toy") / "first_order.toml"
-    path.write_text(TOY)
-    return load_problem(str(path))
-
 
 @pytest.fixture(scope="module")
 def ship():
@@ -144,14 +77,14 @@ def test_fixed_theta_reproduces_mussv(ship):
     assert sol["beta"] == pytest.approx(np.max(mussv(N, gp.blocks_rp, lower=False).upper), rel=1e-4)
 
 
-def test_known_optimum_static_gain(toy):
-    k_opt, mu_opt = toy_optimum()
+def test_known_optimum_static_gain(toy, toy_optimum, static_gain):
+    k_opt, mu_opt = toy_optimum
     # the closed form holds: the curve at k* is flat at mu* (lossless bound)
     gp = toy.generalized_plant()
     w = np.logspace(-4, 3, 80)
     N = gp.N(np.full(w.shape, k_opt), w)
     assert np.max(mussv(N, gp.blocks_rp, lower=False).upper) == pytest.approx(mu_opt, rel=1e-4)
-    res = refine(toy, [1.0], StaticGain())
+    res = refine(toy, [1.0], static_gain())
     assert res.converged and res.ipopt_ok, (res.statuses, res.message)
     assert res.theta[0] == pytest.approx(k_opt, rel=2e-3)
     assert res.analysis.rp.upper == pytest.approx(mu_opt, rel=1e-3)

@@ -25,9 +25,7 @@ from casmu.design.benchmark import (bench_solvers, load_result, main, performanc
                                     write_report)
 from casmu.design.solvers import (DEFAULT_SOLVERS, Budget, BudgetExhausted, DesignTask, EvaluationTracker,
                                   Solver, SolverOutcome, available_solvers, make_solver, run_solver)
-from casmu.problems import load_problem
 
-from test_nlp import TOY, StaticGain, toy_optimum
 
 SAMPLING = ("ldw-pso", "pso-const", "pso-cf", "de", "random")
 NLP = ("ipopt-ms", "sqp-ms", "pso+ipopt")
@@ -68,15 +66,8 @@ class Crashing(Solver):
 
 
 @pytest.fixture(scope="module")
-def toy_problem(tmp_path_factory):
-    path = tmp_path_factory.mktemp("toy") / "first_order.toml"
-    path.write_text(TOY)
-    return load_problem(str(path))
-
-
-@pytest.fixture(scope="module")
-def toy_task(toy_problem):
-    return DesignTask.from_problem(toy_problem, StaticGain())
+def toy_task(toy, static_gain):
+    return DesignTask.from_problem(toy, static_gain())
 
 
 # ----------------------------------------------------------------------------- budget and tracker
@@ -175,8 +166,8 @@ def test_sampling_solvers_find_the_known_optimum(name):
 
 
 @pytest.mark.parametrize("name", NLP)
-def test_nlp_solvers_find_the_known_mu_optimum(toy_task, name):
-    k_opt, mu_opt = toy_optimum()
+def test_nlp_solvers_find_the_known_mu_optimum(toy_task, toy_optimum, name):
+    k_opt, mu_opt = toy_optimum
     run = run_solver(name, toy_task, budget=Budget(evaluations=10, seconds=60), seed=1)
     assert run.ok and run.feasible, run.message
     assert run.verified_rp == pytest.approx(mu_opt, rel=5e-3), (run.status, run.message)
@@ -185,8 +176,8 @@ def test_nlp_solvers_find_the_known_mu_optimum(toy_task, name):
     assert run.extra["starts"] and all(s["verifications"] >= 1 for s in run.extra["starts"])
 
 
-def test_ldw_pso_on_the_tiny_mu_problem(toy_task):
-    _, mu_opt = toy_optimum()
+def test_ldw_pso_on_the_tiny_mu_problem(toy_task, toy_optimum):
+    _, mu_opt = toy_optimum
     run = run_solver("ldw-pso", toy_task, budget=300, seed=2)
     assert run.feasible and run.evaluations == 300
     # the verified value is the dense-grid one: at or a little above the optimum
@@ -204,8 +195,8 @@ def test_same_seed_same_run(name):
     assert a.theta != c.theta
 
 
-def test_same_seed_same_run_on_a_mu_problem(toy_problem):
-    runs = [run_solver("pso-cf", DesignTask.from_problem(toy_problem, StaticGain()), budget=60, seed=5)
+def test_same_seed_same_run_on_a_mu_problem(toy, static_gain):
+    runs = [run_solver("pso-cf", DesignTask.from_problem(toy, static_gain()), budget=60, seed=5)
             for _ in range(2)]
     assert runs[0].theta == runs[1].theta and runs[0].verified_rp == runs[1].verified_rp
 
@@ -228,7 +219,7 @@ def test_nlp_solvers_respect_the_evaluation_budget(toy_task, name):
         assert run.feasible or budget == 1
 
 
-def test_nlp_evaluation_count_is_the_number_of_verifications(toy_problem, monkeypatch):
+def test_nlp_evaluation_count_is_the_number_of_verifications(toy, static_gain, monkeypatch):
     """Every robust_analysis call inside the search is counted, and nothing else."""
     import casmu.analysis
 
@@ -240,7 +231,7 @@ def test_nlp_evaluation_count_is_the_number_of_verifications(toy_problem, monkey
         return original(*args, **kwargs)
 
     monkeypatch.setattr(casmu.analysis, "robust_analysis", counting)
-    task = DesignTask.from_problem(toy_problem, StaticGain())     # built after the patch: all calls seen
+    task = DesignTask.from_problem(toy, static_gain())     # built after the patch: all calls seen
     run = run_solver("ipopt-ms", task, budget=12, seed=4)
     assert len(calls) - 1 == run.evaluations <= 12          # minus the final verification
     assert sum(s["verifications"] for s in run.extra["starts"]) == run.evaluations
@@ -261,14 +252,14 @@ def test_wall_time_budget_stops_the_nlp_multistart(toy_task):
     assert run.seconds < 3 + 3.0                   # about one verification / round after the limit
 
 
-def test_wall_time_deadline_ends_refine_and_stops_a_running_solve(toy_problem):
+def test_wall_time_deadline_ends_refine_and_stops_a_running_solve(toy, static_gain):
     """After the deadline no NLP round is built; a running sqpmethod solve stops (iteration callback)."""
     import casadi as ca
 
     from casmu.design.synthesis import refine
 
     with solver_nlp.nlp_backend("sqpmethod", solver_nlp.SQP_OPTIONS, deadline=time.perf_counter() - 1) as sink:
-        res = refine(toy_problem, [1.0], StaticGain(), None)
+        res = refine(toy, [1.0], static_gain(), None)
     assert not sink and len(res.rounds) == 1 and "WallTimeBudgetReached" in res.rounds[0].status
     assert res.theta[0] == pytest.approx(1.0)
     x = ca.SX.sym("x", 2)
@@ -368,8 +359,8 @@ def test_docs_block_is_replaced_in_place(tmp_path):
     assert text in page.read_text() and page.read_text().count("bench-solvers:begin quick") == 1
 
 
-def test_main_writes_and_reports_bad_input(tmp_path, capsys, toy_problem):
-    path = toy_problem.source
+def test_main_writes_and_reports_bad_input(tmp_path, capsys, toy):
+    path = toy.source
     assert main(["--problem", path, "--solvers", "random", "--seeds", "2", "--budget", "20",
                  "--out", str(tmp_path / "o"), "--quiet"]) == 0
     assert (tmp_path / "o" / "profile.png").exists()

@@ -10,7 +10,6 @@ from casmu.design.nlp import NLPOptions
 from casmu.design.synthesis import design_pid
 from casmu.problems import load_problem
 
-from test_nlp import TOY
 
 UNSTABLE = """
 name = "unstable"
@@ -41,13 +40,6 @@ TINY = {"n_particles": 6, "iterations": 3}
 @pytest.fixture(scope="module")
 def ship():
     return load_problem("container-ship")
-
-
-@pytest.fixture(scope="module")
-def toy(tmp_path_factory):
-    path = tmp_path_factory.mktemp("toy") / "first_order.toml"
-    path.write_text(TOY)
-    return load_problem(str(path))
 
 
 def test_reported_bounds_equal_a_fresh_analysis(ship):
