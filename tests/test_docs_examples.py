@@ -14,7 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PUBLIC_MODULES = [
     "casmu.uncertain", "casmu.lft", "casmu.statespace", "casmu.plant", "casmu.controllers", "casmu.problems",
     "casmu.mu", "casmu.analysis", "casmu.plotting",
-    "casmu.design.pso", "casmu.design.objective", "casmu.design.nlp", "casmu.design.synthesis",
+    "casmu.design.pso", "casmu.design.pso_solver", "casmu.design.objective", "casmu.design.nlp",
+    "casmu.design.hurwitz", "casmu.design.synthesis", "casmu.design.design_result", "casmu.design.hinfnorm",
     "casmu.design.fixed_order", "casmu.design.study",
     "casmu.ship", "casmu.ship.simulate", "casmu.ship.montecarlo", "casmu.ship.config",
     "casmu.design.hinf", "casmu.design.hinfsyn", "casmu.design.dk", "casmu.design.dfit", "casmu.design.reduction",
@@ -63,9 +64,10 @@ def test_every_public_function_documents_its_parameters():
             doc += "\n" + (inspect.getdoc(obj.__init__) or "")
             sections = ("Parameters", "Attributes")  # a dataclass documents its fields as attributes
             ref = re.search(r"[Pp]arameters (?:are )?(?:those|as) (?:of|in) :func:`~?([\w.]+)`", doc)
-            if ref:  # "Parameters are those of :func:`f`"
-                mod = importlib.import_module(obj.__module__)
-                doc += "\n" + (inspect.getdoc(getattr(mod, ref.group(1).split(".")[-1])) or "")
+            if ref:  # "Parameters are those of :func:`f`" (f in the class's module, or dotted)
+                modname_, _, fname = ref.group(1).rpartition(".")
+                mod = importlib.import_module(modname_ or obj.__module__)
+                doc += "\n" + (inspect.getdoc(getattr(mod, fname)) or "")
         else:
             target, doc = obj, inspect.getdoc(obj) or ""
         try:

@@ -86,10 +86,10 @@ class PSOResult(OptimizeResult):
 # ----------------------------------------------------------------------------
 
 class LDWPSOSolver:
-    """Steppable LDW-PSO solver; :func:`ldw_pso` is a thin wrapper around it.
+    """Steppable LDW-PSO solver; :func:`~casmu.design.pso.ldw_pso` is a thin wrapper around it.
 
-    Parameters are those of :func:`ldw_pso`. Constructing the solver draws
-    the initial positions but evaluates nothing; the initial swarm is
+    Parameters are those of :func:`casmu.design.pso.ldw_pso`. Constructing the
+    solver draws the initial positions but evaluates nothing; the initial swarm is
     evaluated by the first :meth:`step` or :meth:`solve` (or explicitly by
     :meth:`initialize`). The solver owns the process pool created for an
     integer ``workers > 1``; use it as a context manager, or call
