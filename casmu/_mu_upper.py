@@ -59,13 +59,6 @@ def _smooth(lam, t):
     return lmax + t * np.log(np.exp((lam - lmax[:, None]) / t[:, None]).sum(1))
 
 
-def _smooth_m(lam, t):
-    """``_smooth`` plus the rounding margin (the line-search merit value)."""
-    lmax = lam[:, -1]
-    return lmax + t * np.log(np.exp((lam - lmax[:, None]) / t[:, None]).sum(1)) \
-        + EPS_MARGIN * np.maximum(lmax, -lam[:, 0])
-
-
 def _newton_dir(Hs, rhs):
     """Solve ``|Hs| x = rhs`` (rhs (k, n) or (k, n, m)): a modified Newton system.
 
@@ -95,10 +88,20 @@ def _newton_dir(Hs, rhs):
         if gi.size:
             y[gi] = _la.solve(Hs[gi], r[gi])
         bad = np.flatnonzero(~good)
-        w, U = _la.eigh(Hs[bad])
-        aw = np.abs(w)
-        aw = np.maximum(aw, 1e-9 * aw.max(1, keepdims=True) + 1e-280)
-        y[bad] = U @ ((np.swapaxes(U, 1, 2) @ r[bad]) / aw[:, :, None])
+        # singular but not indefinite (flat directions): a tiny shift suffices
+        Hb = Hs[bad]
+        Hb.reshape(-1, n * n)[:, ::n + 1] += FLAT
+        flat = np.all(_la.cholesky(Hb).reshape(-1, n * n)[:, ::n + 1] > 0.03 * np.sqrt(FLAT),
+                      axis=1)
+        if flat.any():
+            fi = bad[flat]
+            y[fi] = _la.solve(Hb[flat], r[fi])
+            bad = bad[~flat]
+        if bad.size:
+            w, U = _la.eigh(Hs[bad])
+            aw = np.abs(w)
+            aw = np.maximum(aw, 1e-9 * aw.max(1, keepdims=True) + 1e-280)
+            y[bad] = U @ ((np.swapaxes(U, 1, 2) @ r[bad]) / aw[:, :, None])
     y *= dsc[:, :, None]
     if not np.isfinite(y.sum()):
         y = np.nan_to_num(y, nan=0.0, posinf=1e300, neginf=-1e300)
@@ -106,8 +109,11 @@ def _newton_dir(Hs, rhs):
 
 
 def _margin(lam):
-    """Rounding margin of a computed lambda_max (relative to the spectral radius)."""
-    return EPS_MARGIN * np.abs(lam).max(1)
+    """Rounding margin of a computed lambda_max (relative to the spectral radius).
+
+    ``lam`` is sorted, so the spectral radius is ``max(lam[-1], -lam[0])``.
+    """
+    return EPS_MARGIN * np.maximum(lam[:, -1], -lam[:, 0])
 
 
 def _certified(lam):
@@ -128,16 +134,38 @@ def _update_best(best, idx, th, lam):
     bth[idx[better]] = th[better]
 
 
-TAUS = (1e-1, 2e-2)  # temperatures before the last one (relative to lambda_max)
+def _evaluate(prob, kk, tj, tq, best):
+    """Eigen-decompositions at the trial points ``tj`` of members ``kk``.
+
+    Records every point in ``best`` (any evaluated point may certify) and
+    returns ``(lam, V, merit)``, the merit being the smoothed value at
+    temperature ``tq`` plus the rounding margin.
+    """
+    lt, Vt = prob.eig(kk, tj)
+    lmax = lt[:, -1]
+    marg = _margin(lt)
+    cert = lmax + marg
+    bval, bth = best
+    better = cert < bval[kk]
+    bval[kk[better]] = cert[better]
+    bth[kk[better]] = tj[better]
+    Fm = lmax + tq * np.log(np.exp((lt - lmax[:, None]) / tq[:, None]).sum(1)) + marg
+    return lt, Vt, Fm
+
+
+TAUS = (5e-2,)       # temperatures before the last one (relative to lambda_max)
 CONV = 0.05          # a stage ends when the Newton decrement is below CONV * t ...
 CONV_LAST = 0.05     # ... (last stage)
 GLIM = 0.5           # |g step| <= GLIM sqrt(F) d + GLIM_G |g|
 GLIM_G = 1.0
 LONG = 4.0           # longer trial step along valleys
-SWEEP_K = 300        # split sweeps only in large batches (the split adds batched iterations)
+LS_PASSES = ((1, 3), (4, 7), (8, 11))   # step halvings tried together (2^-lo .. 2^-hi)
+FLAT = 1e-10         # shift of the (unit-diagonal) Hessian in flat directions
+XSTEP = 2.0          # |step in log d| <= XSTEP
+SWEEP_K = 8          # sweeps at least this long start every other frequency from its neighbours
 
 
-def _minimise(prob, theta, taus, maxiter, best, stop=None):
+def _minimise(prob, theta, taus, maxiter, best, stop=None, nbrs=None):
     """Annealed smoothed Newton with a path predictor, all frequencies at once.
 
     Each frequency has its own stage (temperature ``t = tau * lambda_max``).
@@ -148,11 +176,18 @@ def _minimise(prob, theta, taus, maxiter, best, stop=None):
     (``theta - t dtheta/dt``), which removes most of the smoothing error.
     Newton steps are bounded (``|step in log d| <= 2``, ``g`` steps by the
     natural scale of ``g``) and damped by a backtracking line search on
-    ``F_t`` plus the rounding margin; along a valley (``d_i -> 0``: two
+    ``F_t`` plus the rounding margin (several step halvings per batched
+    evaluation, the longest that passes); along a valley (``d_i -> 0``: two
     consecutive full steps in the same direction) a step ``LONG`` times
     longer is tried as well.  Points are updated in place; ``best`` tracks
     the lowest true (certified) ``lambda_max`` of all evaluated points.  A
     frequency also stops once its best value is at most ``stop``.
+
+    With ``nbrs`` (K, 2) (frequency sweeps), the members with ``nbrs[i, 0]
+    >= 0`` wait until both neighbours ``nbrs[i]`` are in the last stage (or
+    done); then the mean of the neighbours' best points is evaluated with
+    the others' trial points and, where it beats the member's own start,
+    the member runs the last stage from there.
     """
     K = theta.shape[0]
     nx = prob.nx
@@ -166,78 +201,122 @@ def _minimise(prob, theta, taus, maxiter, best, stop=None):
     active = lam[:, -1] > 0
     if stop is not None:
         active &= best[0] > stop
+    wait = np.zeros(K, bool) if nbrs is None else nbrs[:, 0] >= 0
+    active &= ~wait
     prev = np.zeros_like(theta)                     # last full Newton step
     hasprev = np.zeros(K, bool)
+    def ready_now():
+        if not wait.any():
+            return wait[:0].nonzero()[0]
+        wi = np.flatnonzero(wait)
+        fin = ~active | (stage >= nst - 1)
+        ready = wi[fin[nbrs[wi, 0]] & fin[nbrs[wi, 1]]]
+        wait[ready] = False
+        return ready
+
+    def start(ready, lc, Vc, cand):
+        """Warm start where the neighbours' mean point beats the member's own."""
+        warm = _certified(lc) < _certified(lam[ready])
+        rw = ready[warm]
+        theta[rw], lam[rw], V[rw] = cand[warm], lc[warm], Vc[warm]
+        stage[rw] = nst - 1
+        t[ready] = taus[stage[ready]] * np.maximum(np.abs(lam[ready, -1]), 1e-300)
+        active[ready] = lam[ready, -1] > 0
+        if stop is not None:
+            active[ready] &= best[0][ready] > stop
+
     for _ in range(maxiter):
         idx = np.flatnonzero(active)
         if idx.size == 0:
-            break
+            ready = ready_now()
+            if ready.size == 0:
+                break
+            cand = 0.5 * (best[1][nbrs[ready, 0]] + best[1][nbrs[ready, 1]])
+            lc, Vc = prob.eig(ready, cand)
+            _update_best(best, ready, cand, lc)
+            start(ready, lc, Vc, cand)
+            continue
         ti, th, lm = t[idx], theta[idx], lam[idx]
         F, rhs, Hs = prob.derivs(idx, th, lm, V[idx], ti)
         sol = _newton_dir(Hs, rhs)
         step, dth = sol[..., 0], sol[..., 1]
-        dec = (rhs[:, :, 0] * step).sum(1)
+        g0 = rhs[:, :, 0]
+        dec = (g0 * step).sum(1)
         st_ = stage[idx]
         last = st_ >= nst - 1
         conv = dec <= np.where(last, CONV_LAST, CONV) * ti
         tn = np.where(conv & ~last, taus[np.minimum(st_ + 1, nst - 1)] * np.abs(lm[:, -1]), ti)
         # step bounds: |step in log d| <= 2, g steps by the natural scale of g
-        sx = np.abs(step[:, :nx]).max(1, initial=0.0) * 0.5
+        sx = np.abs(step[:, :nx]).max(1, initial=0.0) / XSTEP
         if prob.ng:
             gs = np.abs(step[:, nx:]) / (GLIM_G * np.abs(th[:, nx:]) + GLIM * np.sqrt(
                 np.abs(F))[:, None] * np.exp(th @ prob.Pxr))
             sx = np.maximum(sx, gs.max(1))
         step /= np.maximum(1.0, sx)[:, None]
-        slope = -(rhs[:, :, 0] * step).sum(1)
+        slope = -(g0 * step).sum(1)
         # trial kinds: 0 extrapolation to t = 0, 1 predictor, 2 Newton step
         kind = np.where(conv, np.where(last, 0, 1), 2)
         dirn = np.where(conv[:, None], dth * np.where(last, -ti, tn - ti)[:, None], step)
-        ref = np.where(conv, np.where(last, -np.inf, _smooth_m(lm, tn)), F + _margin(lm))
-        slope[conv] = 0.0
+        ref = F + _margin(lm)
+        if conv.any():
+            cj = np.flatnonzero(conv)
+            lc = lm[cj]
+            ref[cj] = np.where(last[cj], -np.inf, _smooth(lc, tn[cj]) + _margin(lc))
+            slope[cj] = 0.0
         stage[idx] += conv & ~last
         t[idx] = tn
         active[idx[conv & last]] = False
-        alpha = np.ones(idx.size)
-        trial = _clipx(th + dirn, nx)
-        todo = np.ones(idx.size, bool)
+        newton = kind == 2
         # valleys: also try a LONG times longer step
-        vj = np.flatnonzero(hasprev[idx] & (kind == 2))
+        vj = np.flatnonzero(hasprev[idx] & newton)
         if vj.size:
             pv, sv = prev[idx[vj]], step[vj]
             vj = vj[(pv * sv).sum(1) > 0.95 * np.sqrt((pv * pv).sum(1) * (sv * sv).sum(1))]
         hasprev[idx] = False
-        for _ls in range(12):
+        # first try: the full step (and the long ones)
+        m = idx.size
+        kk, tj, tq = idx, _clipx(th + dirn, nx), tn
+        # the members that wait for their neighbours start in the same evaluation
+        ready = ready_now() if nbrs is not None else idx[:0]
+        if vj.size or ready.size:
+            cand = 0.5 * (best[1][nbrs[ready, 0]] + best[1][nbrs[ready, 1]]) if ready.size \
+                else th[:0]
+            kk = np.concatenate([kk, idx[vj], ready])
+            tj = np.concatenate([tj, _clipx(th[vj] + LONG * step[vj], nx), cand])
+            tq = np.concatenate([tq, tn[vj], np.ones(ready.size)])
+        lt, Vt, Fm = _evaluate(prob, kk, tj, tq, best)
+        if ready.size:
+            r0 = kk.size - ready.size
+            start(ready, lt[r0:], Vt[r0:], tj[r0:])
+            lt, Vt, Fm, tj = lt[:r0], Vt[:r0], Fm[:r0], tj[:r0]
+        if vj.size:                                   # keep the long steps that do better
+            okv = (Fm[m:] <= ref[vj] + 1e-4 * LONG * slope[vj]) & (Fm[m:] < Fm[vj])
+            pv_ = vj[okv]
+            lt[pv_], Vt[pv_], tj[pv_], Fm[pv_] = lt[m:][okv], Vt[m:][okv], tj[m:][okv], \
+                Fm[m:][okv]
+        ok = Fm[:m] <= ref + 1e-4 * slope
+        acc = idx[ok]
+        theta[acc], lam[acc], V[acc] = tj[:m][ok], lt[:m][ok], Vt[:m][ok]
+        full = ok & newton
+        prev[idx[full]] = step[full]
+        hasprev[idx[full]] = True
+        todo = ~ok & newton                           # extrapolations, predictors: one try
+        # backtracking: several halvings per batched evaluation, the longest that passes
+        for lo, hi in LS_PASSES:
             jj = np.flatnonzero(todo)
             if jj.size == 0:
                 break
-            kk, tj, tq = idx[jj], trial[jj], tn[jj]
-            m = jj.size
-            if _ls == 0 and vj.size:
-                kk = np.concatenate([kk, idx[vj]])
-                tj = np.concatenate([tj, _clipx(th[vj] + LONG * step[vj], nx)])
-                tq = np.concatenate([tq, tn[vj]])
-            lt, Vt = prob.eig(kk, tj)
-            _update_best(best, kk, tj, lt)            # any evaluated point may certify
-            Fm = _smooth_m(lt, tq)
-            if m < kk.size:                           # keep the long steps that do better
-                pos = np.searchsorted(jj, vj)
-                okv = (Fm[m:] <= ref[vj] + 1e-4 * LONG * slope[vj]) & (Fm[m:] < Fm[pos])
-                pv_ = pos[okv]
-                lt[pv_], Vt[pv_], tj[pv_], Fm[pv_] = lt[m:][okv], Vt[m:][okv], tj[m:][okv], \
-                    Fm[m:][okv]
-                lt, Vt, tj, Fm, kk = lt[:m], Vt[:m], tj[:m], Fm[:m], kk[:m]
-            ok = Fm <= ref[jj] + 1e-4 * alpha[jj] * slope[jj]
-            acc = kk[ok]
-            theta[acc], lam[acc], V[acc] = tj[ok], lt[ok], Vt[ok]
-            full = jj[ok & (kind[jj] == 2) & (alpha[jj] == 1.0)]
-            prev[idx[full]] = step[full]
-            hasprev[idx[full]] = True
-            done = ok | (kind[jj] < 2)                # extrapolations, predictors: one try
-            todo[jj[done]] = False
-            back = jj[~done]
-            if back.size:
-                alpha[back] *= 0.5
-                trial[back] = _clipx(th[back] + alpha[back, None] * dirn[back], nx)
+            mj = jj.size
+            aa = np.repeat(0.5 ** np.arange(lo, hi + 1), mj)
+            jt = np.tile(jj, hi + 1 - lo)
+            kk, tj = idx[jt], _clipx(th[jt] + aa[:, None] * dirn[jt], nx)
+            lt, Vt, Fm = _evaluate(prob, kk, tj, tn[jt], best)
+            okm = (Fm <= ref[jt] + 1e-4 * aa * slope[jt]).reshape(-1, mj)
+            anyok = okm.any(0)
+            sel = (np.argmax(okm, 0) * mj + np.arange(mj))[anyok]
+            acc = kk[sel]
+            theta[acc], lam[acc], V[acc] = tj[sel], lt[sel], Vt[sel]
+            todo[jj[anyok]] = False
         active[idx[todo]] = False                    # line search failed: stop
         active &= lam[:, -1] > 0                     # lambda_max <= 0 certifies mu = 0
         if stop is not None:
@@ -277,11 +356,19 @@ def _perron_start(M, st, iters=10):
     return x - x[:, -1:]
 
 
-def _solve(prob, theta, taus, maxiter, stop=None):
-    """Minimise from ``theta``; returns the point of lowest true lambda_max."""
+def _solve(prob, theta, taus, maxiter, stop=None, nbrs=None):
+    """Minimise from ``theta``; returns the point of lowest true lambda_max and that value."""
     best = (np.full(theta.shape[0], np.inf), theta.copy())
-    _minimise(prob, theta.copy(), taus, maxiter, best, stop)
-    return best[1]
+    _minimise(prob, theta.copy(), taus, maxiter, best, stop, nbrs)
+    return best[1], best[0]
+
+
+def _sweep_neighbours(K):
+    """``nbrs`` for a sweep: every other frequency waits for its two neighbours."""
+    nbrs = np.full((K, 2), -1)
+    odd = np.arange(1, K - 1, 2)
+    nbrs[odd, 0], nbrs[odd, 1] = odd - 1, odd + 1
+    return nbrs
 
 
 def _sweep_like(M):
@@ -293,65 +380,29 @@ def _sweep_like(M):
     return bool(np.median(dif / (nrm[1:] + nrm[:-1] + 1e-300)) < 0.2)
 
 
-def _solve_sweep(prob, theta0, taus, maxiter):
-    """Frequency sweep: solve every other frequency, start the others from neighbours.
-
-    The frequencies in between start from the best of their neighbours'
-    solutions and of their mean, and run the last stage only, if that start
-    is better than their own (Perron) start; the others get the full schedule.
-    """
-    K = theta0.shape[0]
-    even = np.arange(0, K, 2)
-    if even[-1] != K - 1:
-        even = np.append(even, K - 1)
-    odd = np.setdiff1d(np.arange(K), even)
-    theta = theta0.copy()
-    theta[even] = _solve(prob.subset(even), theta0[even], taus, maxiter)
-    sub = prob.subset(odd)
-    so = np.arange(odd.size)
-    left, right = theta[odd - 1], theta[odd + 1]
-    cands = (left, right, 0.5 * (left + right))
-    vals = np.stack([_certified(sub.values(so, c)) for c in cands], axis=1)
-    pick = np.argmin(vals, axis=1)
-    start = np.choose(pick[:, None], cands)
-    warm = vals[so, pick] < _certified(sub.values(so, theta0[odd]))
-    for sel, th0, tz in ((warm, start, taus[-1:]), (~warm, theta0[odd], taus)):
-        w = np.flatnonzero(sel)
-        if w.size:
-            theta[odd[w]] = _solve(sub.subset(w), th0[w], tz, maxiter)
-    return theta
-
-
-def _continuation(prob, theta, taus, maxiter, passes=1):
+def _continuation(prob, theta, val, taus, maxiter):
     """Offer every frequency its neighbours' scalings; re-polish the adopters.
 
-    The adopters are polished at the last temperature only (they start from
-    a neighbour's converged point).
+    ``val`` holds the certified values at ``theta``.  A frequency adopts the
+    better of its neighbours' points if that is better than its own; the
+    adopters are polished at the last temperature only (they start from a
+    neighbour's converged point).
     """
     K = theta.shape[0]
-    val = _certified(prob.values(np.arange(K), theta))
-    for _ in range(passes):
-        changed = np.zeros(K, bool)
-        for shift in (1, -1):
-            src = np.arange(K) - shift
-            ok = (src >= 0) & (src < K)
-            dst = np.flatnonzero(ok)
-            cand = theta[src[ok]]
-            lv = _certified(prob.values(dst, cand))
-            better = lv < val[dst] - 1e-6 * np.abs(val[dst])
-            val[dst[better]] = lv[better]
-            theta[dst[better]] = cand[better]
-            changed[dst[better]] = True
-        ch = np.flatnonzero(changed)
-        if ch.size == 0:
-            break
-        sub = prob.subset(ch)
-        theta[ch] = _solve(sub, theta[ch].copy(), taus[-1:], maxiter)
-        val[ch] = _certified(sub.values(np.arange(ch.size), theta[ch]))
+    dst = np.concatenate([np.arange(1, K), np.arange(K - 1)])      # from the left, the right
+    src = np.concatenate([np.arange(K - 1), np.arange(1, K)])
+    lv = np.full((2, K), np.inf)
+    lv[0, 1:], lv[1, :-1] = np.split(_certified(prob.values(dst, theta[src])), [K - 1])
+    side = np.argmin(lv, axis=0)                                   # 0: left neighbour, 1: right
+    lbest = lv[side, np.arange(K)]
+    ch = np.flatnonzero(lbest < val - 1e-6 * np.abs(val))
+    if ch.size:
+        start = theta[ch + np.where(side[ch] == 0, -1, 1)]
+        theta[ch], _ = _solve(prob.subset(ch), start, taus[-1:], maxiter)
     return theta
 
 
-def upper_bound(M, st, *, tol=1e-4, maxiter=40, init=None, warm_start=True, vectors=True):
+def upper_bound(M, st, *, tol=3e-4, maxiter=40, init=None, warm_start=True, vectors=True):
     """Batched mixed-mu upper bound.
 
     Parameters
@@ -396,12 +447,10 @@ def _upper_bound(M, st, tol, maxiter, init, warm_start, vectors):
         taus = taus[-2:]
     if prob.np:
         sweep = warm_start and _sweep_like(M)
-        if sweep and init is None and K >= SWEEP_K:
-            theta = _solve_sweep(prob, theta, taus, maxiter)
-        else:
-            theta = _solve(prob, theta, taus, maxiter)
-        if sweep:
-            theta = _continuation(prob, theta, taus, maxiter)
+        nbrs = _sweep_neighbours(K) if sweep and init is None and K >= SWEEP_K else None
+        theta, val = _solve(prob, theta, taus, maxiter, nbrs=nbrs)
+        if sweep and nbrs is None:
+            theta = _continuation(prob, theta, val, taus, maxiter)
     return _result(prob, theta, vectors)
 
 

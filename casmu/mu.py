@@ -257,7 +257,7 @@ def _parse_lower(lower):
     raise ValueError(f'lower must be True, False, "peak" or "full", got {lower!r}')
 
 
-def mussv(M, blocks, *, lower=True, warm_start=True, rng=None, tol=1e-4, maxiter=40,
+def mussv(M, blocks, *, lower=True, warm_start=True, rng=None, tol=3e-4, maxiter=40,
           init=None, restarts=4):
     """Bounds on the structured singular value with certificates.
 

@@ -494,6 +494,9 @@ def dk_iteration(problem, *, n_iter=10, dfit_order=3, mixed=False, tol=0.002, om
         rm = None
         if mixed:
             rm = mussv(N, blocks_mixed, lower=False, init=init_m)
+            # the complex certificate (g = 0) is a mixed one too: real parameters can only help
+            worse = rm.upper > rc.upper
+            rm.upper[worse], rm.d[worse], rm.g[worse] = rc.upper[worse], rc.d[worse], 0.0
             init_m = (rm.d, rm.g)
         res = rm if mixed else rc
         peak = float(np.max(res.upper))
