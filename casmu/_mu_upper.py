@@ -22,20 +22,28 @@ with analytic gradient and Hessian (Daleckii-Krein divided differences for
 the eigenvalues, closed-form second derivatives of the scaled matrix, all
 from outer products of rows of ``A V`` and ``V``; ``H`` itself is assembled
 from precomputed linear pieces).  The temperature ``t = tau * lambda_max``
-is annealed ``tau = 0.1, 0.02, 30 tol`` (capped at 0.01) per frequency;
-each reduction starts from the path predictor ``theta + (t' - t)
+is annealed per frequency, ``tau = 0.1, 0.02, 30 tol`` (the last capped at
+0.01); each reduction starts from the path predictor ``theta + (t' - t)
 dtheta/dt``, and after the last one the path is extrapolated to ``t = 0``,
 which removes most of the smoothing error.  Steps are Newton steps where
-the (Jacobi scaled) Hessian is positive definite and saddle-free
-(``|eigenvalues|``) otherwise, with a backtracking line search on ``F_t``
-plus the rounding margin of ``lambda_max`` (and a longer trial step along
-the valleys ``d_i -> 0``).  All frequencies are processed at once with
-stacked LAPACK calls (:mod:`casmu._mu_linalg`); each keeps its own stage
-and step length.  The reported bound is always ``sqrt(lambda_max +
-margin)`` at the returned point.  With ``warm_start``, on a frequency sweep
-every frequency is finally offered its neighbours' scalings (frequency
-continuation); large sweeps are solved at every other frequency first, the
-others starting from their neighbours.
+the (Jacobi scaled) Hessian is positive definite, the Newton step of the
+Hessian shifted by ``1e-10`` where it is only singular (flat directions), and
+saddle-free (``|eigenvalues|``) where it is indefinite, with a backtracking
+line search on ``F_t`` plus the rounding margin of ``lambda_max`` (several
+halvings per batched evaluation; a longer trial step along the valleys
+``d_i -> 0``).  All frequencies are processed at once with stacked LAPACK
+calls (:mod:`casmu._mu_linalg`); each keeps its own stage and step length.
+The reported bound is always ``sqrt(lambda_max + margin)`` at the returned
+point.
+
+Frequency sweeps (``warm_start``; consecutive matrices close to each other)
+use frequency continuation inside the same batched iterations: every third
+frequency (and the last) starts from its own (Perron) scalings; the ones in
+between wait until the two around them reach the last temperature, then
+start from the interpolation of their points where that is better than
+their own start, and run only the last stage (schedule ``tau = 0.05, 30
+tol``).  Short sweeps (fewer than 8 matrices) are instead offered their
+neighbours' final scalings after the solve.
 
 For a non-square full block ``G`` is the ``sum(r) x sum(c)`` matrix that is
 ``g_i I`` on the (square) real blocks and zero elsewhere, which is the same
@@ -153,7 +161,8 @@ def _evaluate(prob, kk, tj, tq, best):
     return lt, Vt, Fm
 
 
-TAUS = (5e-2,)       # temperatures before the last one (relative to lambda_max)
+TAUS = (1e-1, 2e-2)  # temperatures before the last one (relative to lambda_max) ...
+TAUS_SWEEP = (5e-2,)  # ... and on a sweep whose members start from their neighbours
 CONV = 0.05          # a stage ends when the Newton decrement is below CONV * t ...
 CONV_LAST = 0.05     # ... (last stage)
 GLIM = 0.5           # |g step| <= GLIM sqrt(F) d + GLIM_G |g|
@@ -162,6 +171,7 @@ LONG = 4.0           # longer trial step along valleys
 LS_PASSES = ((1, 3), (4, 7), (8, 11))   # step halvings tried together (2^-lo .. 2^-hi)
 FLAT = 1e-10         # shift of the (unit-diagonal) Hessian in flat directions
 XSTEP = 2.0          # |step in log d| <= XSTEP
+SWEEP_STRIDE = 3     # every SWEEP_STRIDE-th frequency of a sweep starts on its own
 SWEEP_K = 8          # sweeps at least this long start every other frequency from its neighbours
 
 
@@ -210,7 +220,7 @@ def _minimise(prob, theta, taus, maxiter, best, stop=None, nbrs=None):
             return wait[:0].nonzero()[0]
         wi = np.flatnonzero(wait)
         fin = ~active | (stage >= nst - 1)
-        ready = wi[fin[nbrs[wi, 0]] & fin[nbrs[wi, 1]]]
+        ready = wi[fin[nbrs[wi, 0].astype(int)] & fin[nbrs[wi, 1].astype(int)]]
         wait[ready] = False
         return ready
 
@@ -231,7 +241,7 @@ def _minimise(prob, theta, taus, maxiter, best, stop=None, nbrs=None):
             ready = ready_now()
             if ready.size == 0:
                 break
-            cand = 0.5 * (best[1][nbrs[ready, 0]] + best[1][nbrs[ready, 1]])
+            cand = _interp(best[1], nbrs, ready)
             lc, Vc = prob.eig(ready, cand)
             _update_best(best, ready, cand, lc)
             start(ready, lc, Vc, cand)
@@ -279,7 +289,7 @@ def _minimise(prob, theta, taus, maxiter, best, stop=None, nbrs=None):
         # the members that wait for their neighbours start in the same evaluation
         ready = ready_now() if nbrs is not None else idx[:0]
         if vj.size or ready.size:
-            cand = 0.5 * (best[1][nbrs[ready, 0]] + best[1][nbrs[ready, 1]]) if ready.size \
+            cand = _interp(best[1], nbrs, ready) if ready.size \
                 else th[:0]
             kk = np.concatenate([kk, idx[vj], ready])
             tj = np.concatenate([tj, _clipx(th[vj] + LONG * step[vj], nx), cand])
@@ -363,12 +373,31 @@ def _solve(prob, theta, taus, maxiter, stop=None, nbrs=None):
     return best[1], best[0]
 
 
-def _sweep_neighbours(K):
-    """``nbrs`` for a sweep: every other frequency waits for its two neighbours."""
-    nbrs = np.full((K, 2), -1)
-    odd = np.arange(1, K - 1, 2)
-    nbrs[odd, 0], nbrs[odd, 1] = odd - 1, odd + 1
+def _sweep_neighbours(K, stride=None):
+    """Anchors for a sweep: ``(K, 3)`` rows ``(left, right, weight)``, ``-1`` for anchors.
+
+    Every ``stride``-th frequency (and the last) is solved from its own start;
+    the ones in between wait for the two anchors around them and start from
+    their linear interpolation (``weight`` = distance to the left anchor
+    over the anchors' distance).
+    """
+    stride = SWEEP_STRIDE if stride is None else stride
+    anchors = np.arange(0, K, stride)
+    if anchors[-1] != K - 1:
+        anchors = np.append(anchors, K - 1)
+    nbrs = np.full((K, 3), -1.0)
+    i = np.arange(K)
+    pos = np.searchsorted(anchors, i, side="right") - 1
+    mid = ~np.isin(i, anchors)
+    lo, hi = anchors[pos[mid]], anchors[pos[mid] + 1]
+    nbrs[mid, 0], nbrs[mid, 1], nbrs[mid, 2] = lo, hi, (i[mid] - lo) / (hi - lo)
     return nbrs
+
+
+def _interp(points, nbrs, idx):
+    """Start points of the waiting members ``idx`` from their anchors' points."""
+    w = nbrs[idx, 2][:, None]
+    return (1.0 - w) * points[nbrs[idx, 0].astype(int)] + w * points[nbrs[idx, 1].astype(int)]
 
 
 def _sweep_like(M):
@@ -441,13 +470,14 @@ def _upper_bound(M, st, tol, maxiter, init, warm_start, vectors):
     else:
         x = _perron_start(M, st)
         theta = np.concatenate([x[:, :-1], np.zeros((K, st.nreal))], axis=1)
+    sweep = bool(prob.np) and warm_start and _sweep_like(M)
+    nbrs = _sweep_neighbours(K) if sweep and init is None and K >= SWEEP_K else None
+    base = TAUS if nbrs is None else TAUS_SWEEP
     tau_f = min(1e-2, 30.0 * tol)
-    taus = list(TAUS) + [tau_f] if tau_f < TAUS[-1] else [TAUS[0], tau_f]
+    taus = list(base) + [tau_f] if tau_f < base[-1] else [base[0], tau_f]
     if init is not None:
         taus = taus[-2:]
     if prob.np:
-        sweep = warm_start and _sweep_like(M)
-        nbrs = _sweep_neighbours(K) if sweep and init is None and K >= SWEEP_K else None
         theta, val = _solve(prob, theta, taus, maxiter, nbrs=nbrs)
         if sweep and nbrs is None:
             theta = _continuation(prob, theta, val, taus, maxiter)

@@ -280,16 +280,20 @@ def mussv(M, blocks, *, lower=True, warm_start=True, rng=None, tol=3e-4, maxiter
         wherever that gap is left, at every frequency.  Every returned lower
         bound has its certificate either way.
     warm_start : bool
-        Frequency continuation: on a frequency sweep each frequency is offered
-        its neighbours' scalings, and in the exhaustive lower-bound search
-        its neighbours' best directions; it keeps them if better.
+        Frequency continuation: on a frequency sweep frequencies start from
+        their neighbours' scalings (upper bound) and from their neighbours'
+        best directions (exhaustive lower-bound search) where those are better.
     rng : None, int or numpy.random.Generator
         Seed of the random restarts of the lower bound (``None`` means 0;
         the same seed gives the same result).
     tol : float
-        Relative accuracy of the upper bound (annealing target).
+        Relative accuracy of the upper bound (annealing target: the last
+        smoothing temperature is ``30 tol`` times ``lambda_max``, at most
+        0.01).  The default ``3e-4`` stays within 3e-4 of SLICOT AB13MD on
+        ``benchmarks/bench_mussv.py``.
     maxiter : int
-        Newton iterations per annealing stage of the upper bound.
+        Maximum number of batched Newton iterations of the upper bound (all
+        stages together).
     init : tuple (d, g) or None
         Scalings from a previous call (arrays of shape (k, n_blocks), e.g.
         ``(res.d, res.g)``) used as starting point.
@@ -315,11 +319,11 @@ def mussv(M, blocks, *, lower=True, warm_start=True, rng=None, tol=3e-4, maxiter
     -----
     Upper bound: the Fan-Tits-Doyle bound [FTD91] minimised over the
     scalings by batched smoothed Newton in the scaled form of the design
-    notes (:mod:`casmu._mu_upper`; three temperatures and an extrapolation of
-    the smoothing path to zero); for complex-only structures (``g = 0``)
+    notes (:mod:`casmu._mu_upper`; annealed temperatures and an extrapolation
+    of the smoothing path to zero); for complex-only structures (``g = 0``)
     this is the convex D-scaling problem.  On a frequency sweep (consecutive
-    matrices close to each other, ``warm_start``) every frequency is then
-    offered its neighbours' scalings.  The reported ``upper`` is the value
+    matrices close to each other, ``warm_start``) two of every three
+    frequencies start from their neighbours' scalings.  The reported ``upper`` is the value
     certified by the returned ``(d, g)`` (plus a rounding margin of a few ulps
     of the certificate matrix).  Scalings are one scalar per block
     (conventions), so for *repeated* scalar blocks the bound is the

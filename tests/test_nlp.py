@@ -83,7 +83,7 @@ def test_known_optimum_static_gain(toy, toy_optimum, static_gain):
     gp = toy.generalized_plant()
     w = np.logspace(-4, 3, 80)
     N = gp.N(np.full(w.shape, k_opt), w)
-    assert np.max(mussv(N, gp.blocks_rp, lower=False).upper) == pytest.approx(mu_opt, rel=1e-4)
+    assert np.max(mussv(N, gp.blocks_rp, lower=False, tol=1e-5).upper) == pytest.approx(mu_opt, rel=1e-4)
     res = refine(toy, [1.0], static_gain())
     assert res.converged and res.ipopt_ok, (res.statuses, res.message)
     assert res.theta[0] == pytest.approx(k_opt, rel=2e-3)
