@@ -42,8 +42,8 @@ frequency (and the last) starts from its own (Perron) scalings; the ones in
 between wait until the two around them reach the last temperature, then
 start from the interpolation of their points where that is better than
 their own start, and run only the last stage (schedule ``tau = 0.05, 30
-tol``).  Short sweeps (fewer than 8 matrices) are instead offered their
-neighbours' final scalings after the solve.
+tol``).  A sweep started from given scalings (``init``) is instead offered
+its neighbours' final scalings after the solve.
 
 For a non-square full block ``G`` is the ``sum(r) x sum(c)`` matrix that is
 ``g_i I`` on the (square) real blocks and zero elsewhere, which is the same
@@ -172,7 +172,7 @@ LS_PASSES = ((1, 3), (4, 7), (8, 11))   # step halvings tried together (2^-lo ..
 FLAT = 1e-10         # shift of the (unit-diagonal) Hessian in flat directions
 XSTEP = 2.0          # |step in log d| <= XSTEP
 SWEEP_STRIDE = 3     # every SWEEP_STRIDE-th frequency of a sweep starts on its own
-SWEEP_K = 8          # sweeps at least this long start every other frequency from its neighbours
+SWEEP_K = 8          # sweeps at least this long start most frequencies from their neighbours
 
 
 def _minimise(prob, theta, taus, maxiter, best, stop=None, nbrs=None):

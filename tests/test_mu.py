@@ -119,6 +119,37 @@ def test_ship_against_ab13md_and_tight_peaks():
     assert 0.5 < up < 0.8
 
 
+def test_sweep_continuation_against_ab13md_and_independent_solves():
+    """A 200-point sweep (two of every three frequencies start from their neighbours,
+    one batched loop) stays within the AB13MD target and matches independent solves."""
+    w = np.logspace(-4, 3, 200)
+    N = ship_loop(w, True)
+    sweep = mussv(N, RP, lower=False)
+    alone = mussv(N, RP, lower=False, warm_start=False)
+    ref = ab13md(N, RP)
+    assert sweep.check(N) and alone.check(N)
+    assert np.all(sweep.upper <= ref * (1 + 1e-3))
+    # each bound is tol-accurate, so the two solves agree to a few tol (3e-4 by default)
+    assert np.max(np.abs(sweep.upper / alone.upper - 1)) < 2e-3
+    assert sweep.upper.max() == pytest.approx(alone.upper.max(), rel=1e-3)
+
+
+def test_complex_scalings_certify_the_mixed_bound():
+    """With g = 0 the mixed (D, G) bound is the complex D-scaling bound (Fan, Tits and
+    Doyle 1991), so a complex-structure certificate is a mixed one: real parameters can
+    only lower the bound (what the D-K iteration relies on to report mixed <= complex)."""
+    w = np.logspace(-3, 1, 30)
+    N = ship_loop(w, True)
+    cplx_blocks = [[1, 0]] * 4 + [[1, 2]]
+    rc = mussv(N, cplx_blocks, lower=False)
+    k, nc, nr = N.shape
+    as_mixed = MuResult(upper=rc.upper, lower=np.zeros(k), delta=np.zeros((k, nr, nc), complex),
+                        d=rc.d, g=np.zeros_like(rc.g), blocks=np.array(RP))
+    assert as_mixed.check(N)
+    rm = mussv(N, RP, lower=False)
+    assert np.all(rm.upper <= rc.upper * (1 + 1e-3))
+
+
 # --------------------------------------------------------------- exact results
 def test_one_full_block_is_sigma_max():
     rng = np.random.default_rng(1)
