@@ -134,11 +134,11 @@ def _certified(lam):
     return lam[:, -1] + _margin(lam)
 
 
-def _update_best(best, idx, th, lam):
+def _update_best(best, idx, th, cert):
+    """Record the points ``th`` of members ``idx`` whose certified values ``cert`` are lower."""
     bval, bth = best
-    lmax = _certified(lam)
-    better = lmax < bval[idx]
-    bval[idx[better]] = lmax[better]
+    better = cert < bval[idx]
+    bval[idx[better]] = cert[better]
     bth[idx[better]] = th[better]
 
 
@@ -150,15 +150,9 @@ def _evaluate(prob, kk, tj, tq, best):
     temperature ``tq`` plus the rounding margin.
     """
     lt, Vt = prob.eig(kk, tj)
-    lmax = lt[:, -1]
     marg = _margin(lt)
-    cert = lmax + marg
-    bval, bth = best
-    better = cert < bval[kk]
-    bval[kk[better]] = cert[better]
-    bth[kk[better]] = tj[better]
-    Fm = lmax + tq * np.log(np.exp((lt - lmax[:, None]) / tq[:, None]).sum(1)) + marg
-    return lt, Vt, Fm
+    _update_best(best, kk, tj, lt[:, -1] + marg)
+    return lt, Vt, _smooth(lt, tq) + marg
 
 
 TAUS = (1e-1, 2e-2)  # temperatures before the last one (relative to lambda_max) ...
@@ -193,11 +187,12 @@ def _minimise(prob, theta, taus, maxiter, best, stop=None, nbrs=None):
     the lowest true (certified) ``lambda_max`` of all evaluated points.  A
     frequency also stops once its best value is at most ``stop``.
 
-    With ``nbrs`` (K, 2) (frequency sweeps), the members with ``nbrs[i, 0]
-    >= 0`` wait until both neighbours ``nbrs[i]`` are in the last stage (or
-    done); then the mean of the neighbours' best points is evaluated with
-    the others' trial points and, where it beats the member's own start,
-    the member runs the last stage from there.
+    With ``nbrs`` (K, 2) (frequency sweeps, :func:`_sweep_neighbours`), the
+    members with ``nbrs[i, 0] >= 0`` wait until both anchors ``nbrs[i]`` are
+    in the last stage (or done); then the interpolation of the anchors' best
+    points is evaluated with the others' trial points (the temperature given
+    to these candidates is unused) and, where it beats the member's own
+    start, the member runs the last stage from there.
     """
     K = theta.shape[0]
     nx = prob.nx
@@ -205,7 +200,7 @@ def _minimise(prob, theta, taus, maxiter, best, stop=None, nbrs=None):
     nst = taus.size
     allk = np.arange(K)
     lam, V = prob.eig(allk, theta)
-    _update_best(best, allk, theta, lam)
+    _update_best(best, allk, theta, _certified(lam))
     stage = np.zeros(K, int)
     t = taus[stage] * np.maximum(np.abs(lam[:, -1]), 1e-300)
     active = lam[:, -1] > 0
@@ -216,16 +211,17 @@ def _minimise(prob, theta, taus, maxiter, best, stop=None, nbrs=None):
     prev = np.zeros_like(theta)                     # last full Newton step
     hasprev = np.zeros(K, bool)
     def ready_now():
+        """The waiting members whose two anchors are done or in the last stage."""
         if not wait.any():
-            return wait[:0].nonzero()[0]
+            return np.empty(0, int)
         wi = np.flatnonzero(wait)
         fin = ~active | (stage >= nst - 1)
-        ready = wi[fin[nbrs[wi, 0].astype(int)] & fin[nbrs[wi, 1].astype(int)]]
+        ready = wi[fin[nbrs[wi, 0]] & fin[nbrs[wi, 1]]]
         wait[ready] = False
         return ready
 
     def start(ready, lc, Vc, cand):
-        """Warm start where the neighbours' mean point beats the member's own."""
+        """Warm start where the anchors' interpolated point beats the member's own."""
         warm = _certified(lc) < _certified(lam[ready])
         rw = ready[warm]
         theta[rw], lam[rw], V[rw] = cand[warm], lc[warm], Vc[warm]
@@ -243,7 +239,7 @@ def _minimise(prob, theta, taus, maxiter, best, stop=None, nbrs=None):
                 break
             cand = _interp(best[1], nbrs, ready)
             lc, Vc = prob.eig(ready, cand)
-            _update_best(best, ready, cand, lc)
+            _update_best(best, ready, cand, _certified(lc))
             start(ready, lc, Vc, cand)
             continue
         ti, th, lm = t[idx], theta[idx], lam[idx]
@@ -374,30 +370,29 @@ def _solve(prob, theta, taus, maxiter, stop=None, nbrs=None):
 
 
 def _sweep_neighbours(K, stride=None):
-    """Anchors for a sweep: ``(K, 3)`` rows ``(left, right, weight)``, ``-1`` for anchors.
+    """Anchors of a sweep: ``(K, 2)`` ints ``(left, right)``, ``-1`` for the anchors themselves.
 
     Every ``stride``-th frequency (and the last) is solved from its own start;
     the ones in between wait for the two anchors around them and start from
-    their linear interpolation (``weight`` = distance to the left anchor
-    over the anchors' distance).
+    their linear interpolation (:func:`_interp`).
     """
     stride = SWEEP_STRIDE if stride is None else stride
     anchors = np.arange(0, K, stride)
     if anchors[-1] != K - 1:
         anchors = np.append(anchors, K - 1)
-    nbrs = np.full((K, 3), -1.0)
+    nbrs = np.full((K, 2), -1)
     i = np.arange(K)
-    pos = np.searchsorted(anchors, i, side="right") - 1
     mid = ~np.isin(i, anchors)
-    lo, hi = anchors[pos[mid]], anchors[pos[mid] + 1]
-    nbrs[mid, 0], nbrs[mid, 1], nbrs[mid, 2] = lo, hi, (i[mid] - lo) / (hi - lo)
+    pos = np.searchsorted(anchors, i[mid], side="right") - 1
+    nbrs[mid, 0], nbrs[mid, 1] = anchors[pos], anchors[pos + 1]
     return nbrs
 
 
 def _interp(points, nbrs, idx):
-    """Start points of the waiting members ``idx`` from their anchors' points."""
-    w = nbrs[idx, 2][:, None]
-    return (1.0 - w) * points[nbrs[idx, 0].astype(int)] + w * points[nbrs[idx, 1].astype(int)]
+    """Start points of the waiting members ``idx``: their anchors' points, linearly interpolated."""
+    lo, hi = nbrs[idx, 0], nbrs[idx, 1]
+    w = ((idx - lo) / (hi - lo))[:, None]
+    return (1.0 - w) * points[lo] + w * points[hi]
 
 
 def _sweep_like(M):

@@ -42,15 +42,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .hurwitz import _poly_mul
+
 __all__ = ["FixedOrderStructure"]
-
-
-def _pmul(a, b):
-    out = [0.0] * (len(a) + len(b) - 1)
-    for i, x in enumerate(a):
-        for j, y in enumerate(b):
-            out[i + j] = out[i + j] + x * y
-    return out
 
 
 def _padd(a, b):
@@ -63,7 +57,7 @@ def _padd(a, b):
 def _prod(factors):
     out = [1.0]
     for f in factors:
-        out = _pmul(out, f)
+        out = _poly_mul(out, f)
     return out
 
 
@@ -180,7 +174,7 @@ class FixedOrderStructure:
         num = [d * c for c in den]
         for coef, idx in terms:
             others = _prod([f for i, f in enumerate(factors) if i != idx])
-            num = _padd(num, _pmul(coef, others))
+            num = _padd(num, _poly_mul(coef, others))
         return num, den
 
     def response(self, theta, s):

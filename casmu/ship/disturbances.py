@@ -51,21 +51,17 @@ _CHUNK = 2048
 
 
 def as_generator(rng):
-    """A :class:`numpy.random.Generator` from a seed, a generator or ``None``.
+    """A :class:`numpy.random.Generator` for the ship's stochastic routines (``None``: seed 0).
 
     Parameters
     ----------
     rng : None, int, numpy.random.SeedSequence or numpy.random.Generator
-        ``None`` gives a fixed seed of 0 (runs are reproducible by default).
+        As for every casmu routine (:func:`casmu._rng.as_generator`, which
+        also raises the errors); ``None`` makes runs reproducible by default.
 
     Returns
     -------
     numpy.random.Generator
-
-    Raises
-    ------
-    TypeError
-        For any other type.
 
     Examples
     --------
